@@ -1,0 +1,1 @@
+"""Zenoh plumbing shared by every UNO Push process (sessions, router, asyncio bridge)."""

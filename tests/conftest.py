@@ -1,0 +1,37 @@
+"""Shared fixtures: a real Zenoh router (a Python session in router mode on a free loopback port,
+multicast scouting off) and client sessions connected to it."""
+
+from __future__ import annotations
+
+import uuid
+
+import pytest
+
+from unopush.protocol import Keys
+from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
+
+
+@pytest.fixture
+def router_endpoint():
+    endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
+    router = open_router(endpoint)
+    yield endpoint
+    router.close()
+
+
+@pytest.fixture
+def zenoh_config(router_endpoint) -> ZenohConfig:
+    return ZenohConfig(connect=router_endpoint)
+
+
+@pytest.fixture
+def session(zenoh_config):
+    s = open_session(zenoh_config)
+    yield s
+    s.close()
+
+
+@pytest.fixture
+def keys() -> Keys:
+    # a fresh prefix per test keeps stray traffic of other tests out
+    return Keys(f"uno/test{uuid.uuid4().hex[:8]}")
