@@ -13,7 +13,7 @@ import json
 import math
 from typing import Annotated, Any, Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from unopush.errors import ProtocolError
 
@@ -73,6 +73,14 @@ class Keys:
 
     def model(self, name: str) -> str:
         return self._k(f"models/item/{name}")
+
+    @property
+    def models_item_all(self) -> str:
+        return self._k("models/item/*")
+
+    @property
+    def models_remove(self) -> str:
+        return self._k("models/remove")
 
     # perception
     @property
@@ -394,9 +402,11 @@ class MpcParams(Part):
 
 
 class Goal(Message):
+    """A tracking goal. ``reference`` None means "learn only": explore, fit, save as ``models.save_as``."""
+
     goal_id: Name
     client_id: Name = "anonymous"
-    reference: ReferenceSpec
+    reference: ReferenceSpec | None
     # "object": the reference starts at the object's pose when tracking starts (default for shapes);
     # "table": coordinates are absolute in the table frame (default for waypoint lists).
     anchor: Literal["object", "table"] | None = None
@@ -406,7 +416,17 @@ class Goal(Message):
     speed_mps: Annotated[Finite, Field(gt=0.0, le=0.1)] = 0.05
     max_duration_s: Annotated[Finite, Field(gt=0.0, le=3600.0)] = 600.0
 
+    @model_validator(mode="after")
+    def _consistent(self) -> Goal:
+        if self.models.source == "model" and not self.models.name:
+            raise ValueError("models.name is required when models.source is 'model'")
+        if self.reference is None and (self.models.source != "learn" or not self.models.save_as):
+            raise ValueError("a goal without a reference must learn and name models.save_as")
+        return self
+
     def resolved_anchor(self) -> str:
+        if self.reference is None:
+            return "object"
         if self.anchor is not None:
             return self.anchor
         return "table" if self.reference.kind == "waypoints" else "object"
@@ -498,6 +518,22 @@ class ModelSummary(Part):
 
 class ModelIndex(Message):
     models: list[ModelSummary]
+
+
+class ModelRequest(Message):
+    name: Name
+
+
+class ModelReply(Message):
+    """A stored model: its summary and the full serialised models (``unopush.models/1`` dict)."""
+
+    summary: ModelSummary
+    model: dict[str, Any]
+
+
+class ModelRemoveReply(Message):
+    removed: bool
+    reason: Text = ""
 
 
 class ErrorReply(Message):

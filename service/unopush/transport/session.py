@@ -8,8 +8,9 @@ short link lease so a frozen peer is noticed within about a second. Zenoh errors
 from __future__ import annotations
 
 import json
+import os
 import socket
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import zenoh
 
@@ -42,7 +43,13 @@ class ZenohConfig:
 
 
 def open_session(config: ZenohConfig) -> zenoh.Session:
-    """Open a client session; raise TransportError if the router cannot be reached."""
+    """Open a client session; raise TransportError if the router cannot be reached.
+
+    Credentials come from the config or, for processes started by systemd units, from the
+    environment variables UNOPUSH_ZENOH_USER / UNOPUSH_ZENOH_PASSWORD."""
+    if config.user is None and os.environ.get("UNOPUSH_ZENOH_USER"):
+        config = replace(config, user=os.environ["UNOPUSH_ZENOH_USER"],
+                         password=os.environ.get("UNOPUSH_ZENOH_PASSWORD", ""))
     try:
         return zenoh.open(config.to_zenoh())
     except Exception as exc:  # zenoh raises ZError, a plain Exception subclass

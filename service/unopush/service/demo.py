@@ -1,0 +1,76 @@
+"""`unopush demo` (what `make demo` runs): the embedded default, end to end.
+
+Starts router, lockstep sim with object X, the perception sidecar (when built) and the service;
+learns ``cylinder-x`` from 10 random pushes on X; resets the scene to object A; tracks the 0.15 m
+circle with the transferred model and online update; prints the result and where the plot is;
+stops everything.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from unopush.errors import UnoPushError
+from unopush.service.supervisor import UNOPUSH, Stack, StackConfig
+
+# where object A is put for tracking: the anchored circle (centre 0.15 m to its left) then lies
+# around the table centre, inside the workspace
+TRACK_START_POSE = ("0.0", "-0.15", "0.0")
+
+
+def _run(argv: list[str], timeout_s: float) -> tuple[int, str]:
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout_s)
+    sys.stderr.write(proc.stderr[-2000:] if proc.returncode else "")
+    return proc.returncode, proc.stdout
+
+
+def main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(prog="unopush demo", description=__doc__)
+    p.add_argument("--pushes", type=int, default=10)
+    p.add_argument("--object", default="A", help="object to track with the transferred model")
+    p.add_argument("--truth-as-pose", action="store_true", help="skip perception, use the sim's true poses")
+    p.add_argument("--quiet", action="store_true", help="do not echo the children's logs")
+    args = p.parse_args(argv)
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    config = StackConfig(lockstep=True, object="X", perception=False if args.truth_as_pose else None)
+    stack = Stack(config, echo=not args.quiet)
+    t0 = time.monotonic()
+    try:
+        stack.start()
+        common = ["--connect", stack.endpoint, "--prefix", config.prefix]
+        print(f"demo: stack up on {stack.endpoint} (perception: {stack.uses_perception})", flush=True)
+        print(f"demo: learning cylinder-x from {args.pushes} pushes on X ...", flush=True)
+        code, out = _run([*UNOPUSH, "learn", *common, "--pushes", str(args.pushes), "--save", "cylinder-x",
+                          "--json"], 1800)
+        if code != 0:
+            print(f"demo: learning failed: {out.strip()}", flush=True)
+            return 1
+        print(f"demo: {out.strip().splitlines()[-1]}", flush=True)
+        code, out = _run([*UNOPUSH, "sim", "reset", *common, "--object", args.object,
+                          "--pose", *TRACK_START_POSE], 60)
+        if code != 0:
+            print(f"demo: reset failed: {out.strip()}", flush=True)
+            return 1
+        time.sleep(1.0)  # let a fresh pose of the new object arrive
+        print(f"demo: tracking the 0.15 m circle with object {args.object}, model cylinder-x, online update",
+              flush=True)
+        code, out = _run([*UNOPUSH, "track", *common, "circle", "--radius", "0.15", "--model", "cylinder-x",
+                          "--json"], 1800)
+        last = out.strip().splitlines()[-1] if out.strip() else "{}"
+        result = json.loads(last)
+        print(f"demo: result {last}", flush=True)
+        if result.get("record"):
+            print(f"demo: plot at {Path(result['record']) / 'path.png'}", flush=True)
+        print(f"demo: done in {time.monotonic() - t0:.0f} s", flush=True)
+        return 0 if result.get("status") == "succeeded" else 1
+    except (UnoPushError, KeyboardInterrupt) as exc:
+        print(f"demo: {exc or 'interrupted'}", flush=True)
+        return 1
+    finally:
+        stack.stop()

@@ -1,0 +1,88 @@
+"""Run records: every goal leaves ``runs/<goal id>/`` with ``run.mcap`` (which Foxglove opens),
+``result.json`` and ``path.png`` (reference vs. actual path).
+
+Messages are collected in memory during the run (a goal is a few thousand small messages) and
+written once at the end, in a worker thread, each file atomically.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from unopush.service.model_store import atomic_write_bytes
+
+TOPICS = ("/reference", "/object_pose", "/command", "/feedback", "/timing", "/result", "/goal")
+
+
+@dataclass
+class RunRecord:
+    goal_id: str
+    folder: Path
+    messages: list[tuple[str, int, dict[str, Any]]] = field(default_factory=list)
+    actual_xy: list[tuple[float, float]] = field(default_factory=list)
+    reference_xy: np.ndarray | None = None
+
+    def log(self, topic: str, data: dict[str, Any], stamp_s: float | None = None) -> None:
+        t_ns = int((time.time() if stamp_s is None else stamp_s) * 1e9)
+        self.messages.append((topic, t_ns, data))
+
+    # -- writing (blocking: call in a worker thread) ----------------------------------------------
+    def write(self, result: dict[str, Any]) -> Path:
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.log("/result", result)
+        atomic_write_bytes(self.folder / "run.mcap", self._mcap_bytes())
+        atomic_write_bytes(self.folder / "result.json", json.dumps(result, indent=2).encode())
+        if self.reference_xy is not None or self.actual_xy:
+            atomic_write_bytes(self.folder / "path.png", self._plot_png(result))
+        return self.folder
+
+    def _mcap_bytes(self) -> bytes:
+        from mcap.writer import Writer
+
+        buf = io.BytesIO()
+        writer = Writer(buf)
+        writer.start(profile="", library="unopush")
+        schema = writer.register_schema(name="unopush.json", encoding="jsonschema",
+                                        data=json.dumps({"type": "object"}).encode())
+        channels = {t: writer.register_channel(topic=t, message_encoding="json", schema_id=schema)
+                    for t in TOPICS}
+        for seq, (topic, t_ns, data) in enumerate(sorted(self.messages, key=lambda m: m[1])):
+            writer.add_message(channel_id=channels[topic], log_time=t_ns, publish_time=t_ns,
+                               data=json.dumps(data).encode(), sequence=seq)
+        writer.finish()
+        return buf.getvalue()
+
+    def _plot_png(self, result: dict[str, Any]) -> bytes:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(6, 6), dpi=100)
+        if self.reference_xy is not None:
+            ax.plot(self.reference_xy[:, 0] * 1e3, self.reference_xy[:, 1] * 1e3, "k--", lw=1,
+                    label="reference")
+        if self.actual_xy:
+            xy = np.asarray(self.actual_xy)
+            ax.plot(xy[:, 0] * 1e3, xy[:, 1] * 1e3, "C0-", lw=1.5, label="object")
+        mae = result.get("mae_mm")
+        title = f"{self.goal_id}: {result.get('status')}"
+        if mae is not None:
+            title += f", MAE {mae:.2f} mm, max {result.get('max_error_mm', float('nan')):.2f} mm"
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("y [mm]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, lw=0.3)
+        ax.legend(loc="best", fontsize=8)
+        out = io.BytesIO()
+        fig.savefig(out, format="png", bbox_inches="tight")
+        plt.close(fig)
+        return out.getvalue()

@@ -1,0 +1,47 @@
+"""`unopush up`: the whole stack (router, sim endpoint, perception sidecar, service) until Ctrl-C."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import threading
+from pathlib import Path
+
+from unopush.errors import UnoPushError
+from unopush.service.supervisor import Stack, StackConfig
+
+
+def main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(prog="unopush up", description=__doc__)
+    p.add_argument("--listen", default="tcp/127.0.0.1:7447", help="router endpoint")
+    p.add_argument("--prefix", default="uno/panda")
+    p.add_argument("--sim", action="store_true", default=True, help="PyBullet endpoint (the default)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True)
+    mode.add_argument("--realtime", dest="lockstep", action="store_false")
+    p.add_argument("--object", default="X", help="built-in object name or an object spec JSON file")
+    p.add_argument("--truth-as-pose", action="store_true", help="no perception: the sim publishes true poses")
+    p.add_argument("--store", default="models")
+    p.add_argument("--runs", default="runs")
+    args = p.parse_args(argv)
+    config = StackConfig(listen=args.listen, prefix=args.prefix, lockstep=args.lockstep, object=args.object,
+                         perception=False if args.truth_as_pose else None, store_dir=Path(args.store),
+                         runs_dir=Path(args.runs))
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    stack = Stack(config)
+    try:
+        stack.start()
+        print(f"READY up {stack.endpoint} {args.prefix} (Ctrl-C stops everything)", flush=True)
+        while not stop.wait(0.5):
+            dead = [c.name for c in stack.children if c.proc.poll() is not None]
+            if dead:
+                print(f"unopush up: {', '.join(dead)} exited; stopping the stack", flush=True)
+                return 1
+    except UnoPushError as exc:
+        print(f"unopush up: {exc}", flush=True)
+        return 1
+    finally:
+        stack.stop()
+    return 0

@@ -1,0 +1,55 @@
+"""The deployment router config (deploy/router.json5) loads, authenticates and enforces its ACL:
+operators may send goals but not command the robot; the service may."""
+
+from __future__ import annotations
+
+import re
+import time
+from pathlib import Path
+
+import pytest
+
+from unopush.errors import TransportError
+from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
+
+REPO = Path(__file__).resolve().parents[2]
+USERS = {"service": "s3", "endpoint": "e3", "perception": "p3", "operator": "o3"}
+
+
+@pytest.fixture
+def secured_router(tmp_path):
+    users = tmp_path / "users.txt"
+    users.write_text("".join(f"{u}:{p}\n" for u, p in USERS.items()))
+    text = (REPO / "deploy" / "router.json5").read_text()
+    text = re.sub(r'dictionary_file: "[^"]+"', f'dictionary_file: "{users}"', text)
+    config = tmp_path / "router.json5"
+    config.write_text(text)
+    endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
+    router = open_router(endpoint, str(config))
+    yield endpoint
+    router.close()
+
+
+def client(endpoint: str, user: str, password: str | None = None):
+    return open_session(ZenohConfig(connect=endpoint, user=user, password=password or USERS[user]))
+
+
+def test_wrong_password_is_refused(secured_router):
+    with pytest.raises(TransportError):
+        client(secured_router, "operator", "wrong")
+
+
+def test_operator_cannot_command_the_robot_but_the_service_can(secured_router):
+    endpoint = client(secured_router, "endpoint")
+    operator = client(secured_router, "operator")
+    service = client(secured_router, "service")
+    try:
+        endpoint.declare_queryable("uno/panda/ee/cmd", lambda q: q.reply(q.key_expr, b"ok"))
+        time.sleep(0.3)
+        by_operator = [r for r in operator.get("uno/panda/ee/cmd", payload=b"{}", timeout=1.0) if r.ok]
+        by_service = [r for r in service.get("uno/panda/ee/cmd", payload=b"{}", timeout=1.0) if r.ok]
+        assert by_operator == []
+        assert [r.ok.payload.to_bytes() for r in by_service] == [b"ok"]
+    finally:
+        for s in (endpoint, operator, service):
+            s.close()
