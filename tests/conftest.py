@@ -6,7 +6,6 @@ from __future__ import annotations
 import uuid
 
 import pytest
-
 from unopush.protocol import Keys
 from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
 

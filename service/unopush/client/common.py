@@ -16,12 +16,15 @@ EXIT_USAGE = 2         # bad arguments (argparse's own code)
 EXIT_UNREACHABLE = 3   # no router, or nothing answered
 
 
-def parser(prog: str, description: str | None) -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description=description)
+def add_common(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--connect", default=DEFAULT_ENDPOINT, help=f"Zenoh router endpoint (default {DEFAULT_ENDPOINT})")
     p.add_argument("--prefix", default=DEFAULT_PREFIX, help=f"robot key prefix (default {DEFAULT_PREFIX})")
     p.add_argument("--json", action="store_true", help="print machine-readable JSON (last line)")
     return p
+
+
+def parser(prog: str, description: str | None) -> argparse.ArgumentParser:
+    return add_common(argparse.ArgumentParser(prog=prog, description=description))
 
 
 class Client:

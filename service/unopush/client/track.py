@@ -2,16 +2,17 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 
-from unopush.client.common import EXIT_UNREACHABLE, Client, fail, parser
+from unopush.client.common import EXIT_UNREACHABLE, Client, add_common, fail
 from unopush.client.goals import new_goal_id, run_goal
 from unopush.core.trajectories import waypoints_from_csv_text
 from unopush.errors import TransportError, UnoPushError
 
 
 def build_parser():
-    p = parser("unopush track", __doc__)
+    p = argparse.ArgumentParser(prog="unopush track", description=__doc__)
     sub = p.add_subparsers(dest="kind", required=True)
     circle = sub.add_parser("circle")
     circle.add_argument("--radius", type=float, default=0.15, help="m (default 0.15)")
@@ -25,6 +26,7 @@ def build_parser():
     wp.add_argument("--file", required=True, help="CSV of x,y[,theta] in metres")
     wp.add_argument("--relative", action="store_true", help="anchor at the object's pose instead of the table")
     for s in (circle, square, letter, wp):
+        add_common(s)
         src = s.add_mutually_exclusive_group()
         src.add_argument("--model", help="transfer this stored model")
         src.add_argument("--learn", type=int, metavar="N", help="learn from N random pushes first (default 10)")
@@ -48,7 +50,7 @@ def goal_from_args(args) -> dict:
         ref = {"kind": "letter", "letter": args.letter, "height_m": args.height}
     else:
         with open(args.file) as f:
-            ref = {"kind": "waypoints", "points": waypoints_from_csv_text(f.read()).tolist()}
+            ref = {"kind": "waypoints", "points": waypoints_from_csv_text(f.read()).points[:, :2].tolist()}
     models = ({"source": "model", "name": args.model} if args.model else
               {"source": "learn", "pushes": args.learn or 10})
     if args.save_as:

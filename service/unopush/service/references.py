@@ -23,7 +23,8 @@ def build_reference(goal: Goal, object_pose_xyt: np.ndarray) -> trajectories.Ref
     elif spec.kind == "letter":
         ref = trajectories.letter(spec.letter, height=spec.height_m)
     else:
-        ref = trajectories.waypoints(np.asarray([p[:2] for p in spec.points], dtype=float))
+        xy = np.asarray([p[:2] for p in spec.points], dtype=float)
+        ref = trajectories.Reference(trajectories.resample(xy, trajectories.SPACING_M), trajectories.SPACING_M)
     if goal.resolved_anchor() == "object":
         ref = trajectories.anchor_at(ref, np.asarray(object_pose_xyt, dtype=float))
     return ref

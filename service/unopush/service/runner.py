@@ -79,7 +79,9 @@ class GoalRun:
         self.ticks = 0
         self.compute_ms: list[float] = []
         self.pose_age_ms: list[float] = []
-        self.refit_futures: list[asyncio.Future] = []
+        self._reoptimising: asyncio.Future | None = None
+        self._reoptimised = 0
+        self.reoptimisations = 0
         self.pose_source = ""
         self.started = time.monotonic()
         self.task: asyncio.Task | None = None
@@ -238,7 +240,7 @@ class GoalRun:
                 inp = TickInput(object_pose=np.array([pose.x, pose.y, pose.theta]),
                                 pusher_xy=np.array(ee.position[:2]), time_s=tick.time_s)
                 t0 = time.perf_counter()
-                out: TickOutput = await asyncio.to_thread(stepper.tick, inp)
+                out: TickOutput = await asyncio.to_thread(self._tick_in_thread, stepper, inp)
                 self.compute_ms.append((time.perf_counter() - t0) * 1e3)
                 if len(out.path):
                     await ctx.endpoint.command("path", np.asarray(out.path).tolist(), out.speed_mps, tick.index)
@@ -265,19 +267,24 @@ class GoalRun:
         self.ctx.az.put(self.ctx.keys.goal_feedback(self.goal.goal_id), fb.to_bytes())
 
     def _maybe_reoptimise(self, stepper) -> None:
-        """Every N online updates, re-optimise hyper-parameters on a copy in a worker thread and swap
-        the result in at a tick boundary (the 20 Hz refits keep the hyper-parameters fixed)."""
+        """Every N online updates, re-optimise the GP hyper-parameters on a snapshot in a worker
+        thread; the next tick adopts them (the 20 Hz refits keep hyper-parameters fixed)."""
         every = self.ctx.config.loop.reoptimise_every
         if not isinstance(stepper, Tracker) or every <= 0 or not self.goal.online_update:
             return
-        if self.refit_futures and self.refit_futures[-1].done():
-            fut = self.refit_futures.pop()
+        due = stepper.pushes_done // every
+        if due > self._reoptimised and self._reoptimising is None:
+            self._reoptimised = due
+            snapshot, dataset = stepper.models.copy(), stepper.dataset.copy()
+            self._reoptimising = asyncio.ensure_future(
+                asyncio.to_thread(lambda: snapshot.fit(dataset, optimise=True)))
+
+    def _tick_in_thread(self, stepper, inp: TickInput) -> TickOutput:
+        """One core tick (worker thread); adopts freshly re-optimised models first."""
+        fut = self._reoptimising
+        if isinstance(stepper, Tracker) and fut is not None and fut.done():
+            self._reoptimising = None
             if fut.exception() is None:
-                stepper.adopt_hyperparameters(fut.result())
-        updates = getattr(stepper, "updates", 0)
-        if updates and updates % every == 0 and not self.refit_futures and updates != getattr(self, "_last_reopt", 0):
-            self._last_reopt = updates
-            snapshot = stepper.models.copy()
-            dataset = stepper.models.dataset.copy()
-            self.refit_futures.append(asyncio.ensure_future(asyncio.to_thread(
-                lambda: snapshot.fit(dataset, optimise=True))))
+                stepper.models = fut.result().refit(stepper.dataset)
+                self.reoptimisations += 1
+        return stepper.tick(inp)

@@ -1,0 +1,195 @@
+"""Per-tick execution of one push control (paper Alg. 2 "Execute" and Alg. 5), a pure state machine.
+
+Phases of one control:
+
+* ``reposition`` (normal execution only): leave the virtual circle's inside radially, travel along
+  the circle of radius R to P = R(cos a, sin a), never through the object.
+* ``approach``: move along the push direction from P (or from P' when smoothened) until the object
+  moves (translation > onset_translation_m or rotation > onset_rotation_rad since the approach
+  began); give up after ``max_approach_m`` (outcome ``touched=False``: not data).
+* ``push``: push ``push_distance_m`` further along the line, measured from the pusher's position at
+  the last observation before motion was seen (so observation latency does not shorten d).
+* ``done``: the outcome (u, pose before/after, body-frame motion g) is returned once.
+
+Smoothened execution (Alg. 5): if ``smoothed_start`` gives P' and P' is within ``max_hop_m`` of the
+pusher, skip the reposition and push from P' along the new direction (then as above).
+
+Each tick returns a table-frame path for the pusher: the route trimmed to about one tick of
+travel plus ``lead_m``, so the pusher does not stop between ticks when the next path is late.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from unopush.core.controls import (
+    VIRTUAL_RADIUS_M,
+    body_to_table_dir,
+    body_to_table_point,
+    push_direction,
+    smoothed_start,
+    start_point,
+    table_to_body_point,
+)
+from unopush.core.se2 import relative_xyt, wrap_angle
+
+
+@dataclass(frozen=True)
+class ExecutionConfig:
+    """Execution settings (m, m/s, s, rad).
+
+    push_distance_m: d, the push length after motion onset (total per control, not per tick;
+    5 mm as in the set-up notes = two 20 Hz ticks at 50 mm/s; a control is then about 5 mm of motion).
+    """
+
+    virtual_radius_m: float = VIRTUAL_RADIUS_M
+    push_distance_m: float = 0.005
+    speed_mps: float = 0.05  # pushing speed
+    travel_speed_mps: float = 0.05  # repositioning speed
+    tick_s: float = 0.05  # 20 Hz
+    onset_translation_m: float = 0.0003
+    onset_rotation_rad: float = 0.003
+    max_approach_m: float = 0.12  # travel along the push line without motion before giving up
+    sigma: float = 0.3  # Alg. 5 threshold on ||u_prev - u|| (rad)
+    max_hop_m: float = 0.01  # smoothen only if P' is this close to the pusher
+    lead_m: float = 0.0005  # extra path beyond one tick of travel
+    arrive_tol_m: float = 0.001  # "at P"
+    done_tol_m: float = 0.0003  # push length tolerance
+    arc_step_rad: float = 0.05  # spacing of the points of a reposition arc
+
+
+@dataclass
+class PushOutcome:
+    """Result of one control: u (rad); poses (m, m, rad); g = to_xyt(X_before^-1 X_after)."""
+
+    u: np.ndarray
+    pose_before: np.ndarray
+    pose_after: np.ndarray
+    motion: np.ndarray
+    touched: bool
+    smoothed: bool = False
+
+
+@dataclass
+class ExecStep:
+    """What the pusher should do until the next tick: follow ``path`` (K, 2) at ``speed_mps``."""
+
+    path: np.ndarray
+    speed_mps: float
+    phase: str
+    finished: PushOutcome | None = None
+
+
+def _trim(start: np.ndarray, points: list[np.ndarray], length: float) -> np.ndarray:
+    """The polyline start -> points cut after ``length`` metres (start excluded from the result)."""
+    out, cur, left = [], start, length
+    for p in points:
+        seg = float(np.hypot(*(p - cur)))
+        if seg >= left:
+            out.append(cur + (p - cur) * (left / seg if seg > 0 else 0.0))
+            return np.array(out)
+        out.append(p)
+        left -= seg
+        cur = p
+    return np.array(out) if out else start[None].copy()
+
+
+class PushExecutor:
+    """Runs one control at a time: ``start(...)`` then ``tick(...)`` every loop period."""
+
+    def __init__(self, cfg: ExecutionConfig | None = None):
+        self.cfg = cfg or ExecutionConfig()
+        self.phase = "done"
+        self.u: np.ndarray | None = None
+
+    @property
+    def busy(self) -> bool:
+        return self.phase != "done"
+
+    def start(self, u, object_pose, pusher_xy, u_prev=None) -> bool:
+        """Begin executing control ``u``; returns True if the execution is smoothened."""
+        c = self.cfg
+        self.u = np.asarray(u, dtype=float).copy()
+        pose = np.asarray(object_pose, dtype=float)
+        pusher = np.asarray(pusher_xy, dtype=float)
+        self.pose_before = pose.copy()
+        self.last_unmoved_s = 0.0
+        self.smoothed = False
+        r = float(np.hypot(*(pusher - pose[:2])))
+        p_body = smoothed_start(u_prev, self.u, r, c.virtual_radius_m, c.sigma) if u_prev is not None else None
+        if p_body is not None:
+            p_tab = body_to_table_point(pose, p_body)
+            if np.hypot(*(p_tab - pusher)) <= c.max_hop_m:
+                self._begin_line(pose, p_tab)
+                self.smoothed = True
+                return True
+        self.phase = "reposition"
+        return False
+
+    def _begin_line(self, pose: np.ndarray, line_start: np.ndarray) -> None:
+        self.line_start = np.asarray(line_start, dtype=float)
+        self.line_dir = body_to_table_dir(pose, push_direction(self.u))
+        self.pose_before = pose.copy()
+        self.last_unmoved_s = 0.0
+        self.phase = "approach"
+
+    def _moved(self, pose: np.ndarray) -> bool:
+        c = self.cfg
+        d = np.hypot(*(pose[:2] - self.pose_before[:2]))
+        return bool(d > c.onset_translation_m or abs(wrap_angle(pose[2] - self.pose_before[2])) > c.onset_rotation_rad)
+
+    def _finish(self, pose, pusher, touched: bool) -> ExecStep:
+        self.phase = "done"
+        out = PushOutcome(self.u.copy(), self.pose_before.copy(), pose.copy(),
+                          relative_xyt(self.pose_before, pose), touched, self.smoothed)
+        return ExecStep(pusher[None].copy(), 0.0, "done", out)
+
+    def _reposition_route(self, pose: np.ndarray, pusher: np.ndarray) -> list[np.ndarray]:
+        c = self.cfg
+        R = c.virtual_radius_m
+        b = table_to_body_point(pose, pusher)
+        phi = math.atan2(b[1], b[0])
+        pts = []
+        if abs(math.hypot(*b) - R) > c.arrive_tol_m:
+            pts.append(np.array([R * math.cos(phi), R * math.sin(phi)]))  # radially onto the circle
+        dphi = float(wrap_angle(self.u[0] - phi))
+        n = int(abs(dphi) // c.arc_step_rad) + 1
+        for a in phi + dphi * np.arange(1, n + 1) / n:  # along the circle, the shorter way
+            pts.append(np.array([R * math.cos(a), R * math.sin(a)]))
+        return [body_to_table_point(pose, p) for p in pts]
+
+    def tick(self, object_pose_xyt, pusher_xy) -> ExecStep:
+        """Advance with the latest observation; returns the path for the next tick."""
+        c = self.cfg
+        pose = np.asarray(object_pose_xyt, dtype=float)
+        pusher = np.asarray(pusher_xy, dtype=float)
+        if self.phase == "done":
+            return ExecStep(pusher[None].copy(), 0.0, "done", None)
+        if self.phase == "reposition":
+            P = body_to_table_point(pose, start_point(self.u, c.virtual_radius_m))
+            if np.hypot(*(P - pusher)) > c.arrive_tol_m:
+                route = self._reposition_route(pose, pusher)
+                path = _trim(pusher, route, c.travel_speed_mps * c.tick_s + c.lead_m)
+                return ExecStep(path, c.travel_speed_mps, "reposition")
+            self._begin_line(pose, P)
+        s = float(np.dot(pusher - self.line_start, self.line_dir))
+        if self.phase == "approach" and self._moved(pose):
+            self.phase = "push"
+        if self.phase == "approach":
+            self.last_unmoved_s = max(s, self.last_unmoved_s)
+            if s >= c.max_approach_m - c.done_tol_m:
+                return self._finish(pose, pusher, touched=False)
+            end_s = c.max_approach_m
+        else:
+            end_s = self.last_unmoved_s + c.push_distance_m
+            if s >= end_s - c.done_tol_m:
+                return self._finish(pose, pusher, touched=True)
+            end_s += c.lead_m
+        on_line = self.line_start + self.line_dir * max(s, 0.0)
+        route = [] if np.hypot(*(on_line - pusher)) < 1e-4 else [on_line]
+        route.append(self.line_start + self.line_dir * end_s)
+        path = _trim(pusher, route, c.speed_mps * c.tick_s + c.lead_m)
+        return ExecStep(path, c.speed_mps, self.phase)

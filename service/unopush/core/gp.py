@@ -1,0 +1,344 @@
+"""Gaussian-process push models Gamma (u -> g) and Gamma^-1 (g -> u), paper Sec. IV.
+
+Design (see docs/algorithm.md):
+
+* One GP per output column, each with its own ConstantKernel * RBF(ARD) + WhiteKernel. A shared
+  kernel across columns lets a pure-noise column (rotation of a round object) wreck the others.
+* Features of order one so default-ish kernel bounds work:
+  Gamma input ``(cos a, sin a, k_beta * beta)``; Gamma^-1 input ``g`` in (mm, mm, deg).
+  Outputs: Gamma ``g`` in (mm, mm, deg), Gamma^-1 ``(cos a, sin a, beta)``; every output column
+  is standardised (mean, std of the data set; recomputed on every refit).
+* Hyper-parameters are optimised rarely with scikit-learn (``fit(optimise=True)``); ``refit``
+  keeps them fixed and only re-solves the Cholesky system (cheap, every push).
+* Prediction is a NumPy hot path: one matmul for all columns, squared distances expanded with
+  precomputed training norms, no scikit-learn call.
+"""
+
+from __future__ import annotations
+
+import copy as _copy
+import warnings
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.linalg import cho_solve, cholesky, solve_triangular
+
+from unopush.core.dataset import PushDataset
+from unopush.errors import ModelError
+
+FORMAT = "unopush.models/1"
+M_TO_MM = 1000.0
+RAD_TO_DEG = 180.0 / np.pi
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Feature scales and kernel bounds (units noted per field)."""
+
+    beta_feature_scale: float = 5.0  # 1/rad: beta in [-0.2, 0.2] rad -> feature in [-1, 1]
+    translation_scale: float = M_TO_MM  # m -> mm: pushes of a few mm give order-one values
+    rotation_scale: float = RAD_TO_DEG  # rad -> deg
+    length_scale_bounds: tuple[float, float] = (1e-2, 1e3)  # in feature units
+    amplitude_bounds: tuple[float, float] = (1e-3, 1e2)  # variance of standardised outputs
+    noise_bounds: tuple[float, float] = (1e-6, 1e1)  # variance of standardised outputs
+    n_restarts: int = 1  # sklearn optimiser restarts (fit only)
+    beta_limit_rad: float = 0.3  # Gamma^-1 output beta is clipped to +-this
+    std_floor: float = 1e-3  # minimum output std (output units) before standardising
+    jitter: float = 1e-10  # diagonal added to K (sklearn's default alpha)
+
+
+class GPBank:
+    """C independent GPs (one per output column) sharing one training input matrix X (N, d)."""
+
+    def __init__(self, dim_in: int, dim_out: int, cfg: ModelConfig):
+        self.cfg = cfg
+        self.amplitude = np.ones(dim_out)
+        self.length_scales = np.ones((dim_out, dim_in))
+        self.noise = np.full(dim_out, 1e-2)
+        self.X = np.zeros((0, dim_in))
+        self.Y = np.zeros((0, dim_out))
+
+    # -- training -----------------------------------------------------------------------------
+    def _standardise(self, Y: np.ndarray) -> None:
+        self.y_mean = Y.mean(axis=0)
+        self.y_std = np.maximum(Y.std(axis=0), self.cfg.std_floor)
+
+    def optimise(self, X: np.ndarray, Y: np.ndarray, random_state: int = 0) -> None:
+        """Optimise every column's hyper-parameters with scikit-learn, then ``refit``."""
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+        self._standardise(Y)
+        Yn = (Y - self.y_mean) / self.y_std
+        c = self.cfg
+        for j in range(Y.shape[1]):
+            kernel = ConstantKernel(1.0, c.amplitude_bounds) * RBF(
+                np.ones(X.shape[1]), c.length_scale_bounds
+            ) + WhiteKernel(1e-2, c.noise_bounds)
+            gpr = GaussianProcessRegressor(kernel, alpha=c.jitter, n_restarts_optimizer=c.n_restarts,
+                                           random_state=random_state)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # convergence warnings at bounds are expected
+                gpr.fit(X, Yn[:, j])
+            k = gpr.kernel_
+            self.amplitude[j] = k.k1.k1.constant_value
+            self.length_scales[j] = np.atleast_1d(k.k1.k2.length_scale)
+            self.noise[j] = k.k2.noise_level
+        # An input dimension without spread in the data (the rotation of a round object) carries
+        # no information and no gradient: make the GP ignore it instead of keeping the initial 1.
+        flat = X.std(axis=0) < 1e-9
+        self.length_scales[:, flat] = c.length_scale_bounds[1]
+        self.refit(X, Y)
+
+    def refit(self, X: np.ndarray, Y: np.ndarray) -> None:
+        """Re-solve ``K alpha = y`` per column with FIXED hyper-parameters (Cholesky)."""
+        X = np.ascontiguousarray(X, dtype=float)
+        Y = np.asarray(Y, dtype=float)
+        if len(X) == 0:
+            raise ModelError("cannot fit a GP on an empty data set")
+        self.X, self.Y = X, Y
+        self._standardise(Y)
+        Yn = (Y - self.y_mean) / self.y_std
+        C, N = Y.shape[1], len(X)
+        self.chol = np.zeros((C, N, N))
+        self.alpha = np.zeros((C, N))
+        for j in range(C):
+            K = self._k(X, X, j) + (self.noise[j] + self.cfg.jitter) * np.eye(N)
+            try:
+                L = cholesky(K, lower=True)
+            except np.linalg.LinAlgError as exc:
+                raise ModelError(f"kernel matrix of output {j} is not positive definite") from exc
+            self.chol[j] = L
+            self.alpha[j] = cho_solve((L, True), Yn[:, j])
+        self._precompute()
+
+    def _k(self, A: np.ndarray, B: np.ndarray, j: int) -> np.ndarray:
+        a, b = A / self.length_scales[j], B / self.length_scales[j]
+        sq = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
+        return self.amplitude[j] * np.exp(-0.5 * np.maximum(sq, 0.0))
+
+    def _precompute(self) -> None:
+        # log k_j(x, x_i) = -0.5|x/l|^2 + x.(x_i/l^2) - 0.5|x_i/l|^2. With augmented inputs
+        # [x, x*x, 1] this is ONE (n, 2d+1) @ (2d+1, C*N) matmul for all columns and points.
+        C, N = self.alpha.shape
+        d = self.X.shape[1]
+        inv_l2 = 1.0 / self.length_scales**2  # (C, d)
+        Wa = np.zeros((2 * d + 1, C * N))
+        wblock = np.zeros((C * N, C))  # amplitude * alpha * std folded in, block diagonal
+        for j in range(C):
+            sl = slice(j * N, (j + 1) * N)
+            Wa[:d, sl] = (self.X * inv_l2[j]).T
+            Wa[d:2 * d, sl] = -0.5 * inv_l2[j][:, None]
+            Wa[2 * d, sl] = -0.5 * (self.X**2 * inv_l2[j]).sum(1)
+            wblock[sl, j] = self.amplitude[j] * self.alpha[j] * self.y_std[j]
+        self._Wa = Wa
+        self._Wblock = wblock
+        self._C, self._N, self._d = C, N, d
+
+    def augment(self, X: np.ndarray) -> np.ndarray:
+        """``[X, X*X, 1]`` rows for ``predict_augmented``."""
+        n, d = X.shape
+        Xa = np.empty((n, 2 * d + 1))
+        Xa[:, :d] = X
+        np.multiply(X, X, out=Xa[:, d:2 * d])
+        Xa[:, 2 * d] = 1.0
+        return Xa
+
+    # -- prediction ---------------------------------------------------------------------------
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        """Posterior means ``(n, C)`` in output units (NumPy only)."""
+        return self.predict_augmented(self.augment(np.asarray(X, dtype=float)))
+
+    def predict_augmented(self, Xa: np.ndarray) -> np.ndarray:
+        """Posterior means from augmented inputs ``[X, X*X, 1]`` (the hot path)."""
+        k = Xa @ self._Wa
+        np.exp(k, out=k)
+        out = k @ self._Wblock
+        out += self.y_mean
+        return out
+
+    def predict_std(self, X: np.ndarray) -> np.ndarray:
+        """Posterior standard deviations ``(n, C)`` in output units (includes the noise level)."""
+        out = np.zeros((len(X), self._C))
+        for j in range(self._C):
+            Ks = self._k(X, self.X, j)
+            v = solve_triangular(self.chol[j], Ks.T, lower=True)
+            var = self.amplitude[j] + self.noise[j] - (v * v).sum(0)
+            out[:, j] = np.sqrt(np.maximum(var, 0.0)) * self.y_std[j]
+        return out
+
+    def hypers_dict(self) -> list[dict]:
+        return [{"amplitude": float(self.amplitude[j]), "length_scales": self.length_scales[j].tolist(),
+                 "noise": float(self.noise[j])} for j in range(len(self.amplitude))]
+
+    def set_hypers(self, hypers: list[dict]) -> None:
+        self.amplitude = np.array([h["amplitude"] for h in hypers], dtype=float)
+        self.length_scales = np.array([h["length_scales"] for h in hypers], dtype=float)
+        self.noise = np.array([h["noise"] for h in hypers], dtype=float)
+
+
+class PushModels:
+    """Gamma and Gamma^-1 learned from one ``PushDataset`` (domain and codomain swapped).
+
+    Satisfies ``unopush.core.mpc.RolloutModel``: ``forward(U (n,2)) -> G (n,3)`` and
+    ``inverse(G (n,3)) -> U (n,2)``, both batched; units rad / (m, m, rad).
+    """
+
+    def __init__(self, config: ModelConfig | None = None, metadata: dict | None = None):
+        self.config = config or ModelConfig()
+        self.metadata: dict = dict(metadata or {})
+        self._fwd = GPBank(3, 3, self.config)
+        self._inv = GPBank(3, 3, self.config)
+        self._dataset = PushDataset()
+        self._fitted = False
+        c = self.config
+        self._in_scale = np.array([c.translation_scale, c.translation_scale, c.rotation_scale])
+        self._out_scale = 1.0 / self._in_scale
+
+    # -- features -----------------------------------------------------------------------------
+    def control_features(self, U) -> np.ndarray:
+        U = np.asarray(U, dtype=float)
+        return np.stack([np.cos(U[:, 0]), np.sin(U[:, 0]), self.config.beta_feature_scale * U[:, 1]], 1)
+
+    def motion_features(self, G) -> np.ndarray:
+        c = self.config
+        return np.asarray(G, dtype=float) * np.array([c.translation_scale, c.translation_scale,
+                                                       c.rotation_scale])
+
+    # -- training -----------------------------------------------------------------------------
+    @property
+    def dataset(self) -> PushDataset:
+        """The data set the models were last (re)fitted on (a copy is stored)."""
+        return self._dataset
+
+    def _xy(self, dataset: PushDataset) -> tuple[np.ndarray, np.ndarray]:
+        if len(dataset) == 0:
+            raise ModelError("cannot fit push models on an empty data set")
+        U, G = dataset.controls, dataset.motions
+        Uc = np.stack([np.cos(U[:, 0]), np.sin(U[:, 0]), U[:, 1]], 1)
+        return U, G, Uc
+
+    def fit(self, dataset: PushDataset, optimise: bool = True, rng: np.random.Generator | None = None):
+        """Fit both models; ``optimise`` runs scikit-learn's hyper-parameter search (slow, rare)."""
+        U, G, Uc = self._xy(dataset)
+        self._dataset = dataset.copy()
+        if optimise:
+            seed = int(rng.integers(2**31 - 1)) if rng is not None else 0
+            self._fwd.optimise(self.control_features(U), self.motion_features(G), seed)
+            self._inv.optimise(self.motion_features(G), Uc, seed)
+        else:
+            self._refit(U, G, Uc)
+        self._fitted = True
+        return self
+
+    def refit(self, dataset: PushDataset):
+        """Refit on ``dataset`` with the current (fixed) hyper-parameters: Cholesky only."""
+        U, G, Uc = self._xy(dataset)
+        self._dataset = dataset.copy()
+        self._refit(U, G, Uc)
+        self._fitted = True
+        return self
+
+    @property
+    def typical_step_m(self) -> float:
+        """Median translation of the data set's motions (m): the scale Gamma^-1 knows about."""
+        return float(np.median(np.hypot(self._dataset.motions[:, 0], self._dataset.motions[:, 1])))
+
+    def _refit(self, U, G, Uc) -> None:
+        self._fwd.refit(self.control_features(U), self.motion_features(G))
+        self._inv.refit(self.motion_features(G), Uc)
+
+    # -- prediction ---------------------------------------------------------------------------
+    def _check(self) -> None:
+        if not self._fitted:
+            raise ModelError("push models are not fitted")
+
+    def forward(self, U) -> np.ndarray:
+        """Gamma: controls ``(n, 2)`` (rad) -> mean body-frame motions ``(n, 3)`` (m, m, rad)."""
+        self._check()
+        U = np.asarray(U, dtype=float)
+        n = U.shape[0]
+        Xa = np.empty((n, 7))  # augmented features [f, f*f, 1] built in place (hot path)
+        np.cos(U[:, 0], out=Xa[:, 0])
+        np.sin(U[:, 0], out=Xa[:, 1])
+        np.multiply(U[:, 1], self.config.beta_feature_scale, out=Xa[:, 2])
+        np.multiply(Xa[:, :3], Xa[:, :3], out=Xa[:, 3:6])
+        Xa[:, 6] = 1.0
+        Y = self._fwd.predict_augmented(Xa)
+        Y *= self._out_scale
+        return Y
+
+    def forward_std(self, U) -> np.ndarray:
+        """Posterior std of Gamma ``(n, 3)`` (m, m, rad)."""
+        self._check()
+        c = self.config
+        Y = self._fwd.predict_std(self.control_features(U))
+        return Y * np.array([1.0 / c.translation_scale, 1.0 / c.translation_scale, 1.0 / c.rotation_scale])
+
+    def inverse(self, G) -> np.ndarray:
+        """Gamma^-1: body-frame motions ``(n, 3)`` -> controls ``(n, 2)``; alpha via atan2, beta clipped."""
+        self._check()
+        G = np.asarray(G, dtype=float)
+        Xa = np.empty((G.shape[0], 7))
+        np.multiply(G, self._in_scale, out=Xa[:, :3])
+        np.multiply(Xa[:, :3], Xa[:, :3], out=Xa[:, 3:6])
+        Xa[:, 6] = 1.0
+        Y = self._inv.predict_augmented(Xa)
+        lim = self.config.beta_limit_rad
+        out = np.empty((G.shape[0], 2))
+        np.arctan2(Y[:, 1], Y[:, 0], out=out[:, 0])
+        np.clip(Y[:, 2], -lim, lim, out=out[:, 1])
+        return out
+
+    # -- serialisation ------------------------------------------------------------------------
+    def hyperparameters(self) -> dict:
+        return {"forward": self._fwd.hypers_dict(), "inverse": self._inv.hypers_dict()}
+
+    def to_dict(self, metadata: dict | None = None) -> dict:
+        """Plain JSON-able dict; ``from_dict`` of it predicts identically."""
+        self._check()
+        meta = {**self.metadata, **(metadata or {}), "N": len(self._dataset)}
+        cfg = asdict(self.config)
+        cfg = {k: list(v) if isinstance(v, tuple) else v for k, v in cfg.items()}
+        return {"format": FORMAT, "config": cfg, "metadata": meta, "dataset": self._dataset.to_dict(),
+                "hyperparameters": self.hyperparameters()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> PushModels:
+        if not isinstance(d, dict) or d.get("format") != FORMAT:
+            raise ModelError(f"not a {FORMAT} document (format={d.get('format') if isinstance(d, dict) else None})")
+        try:
+            cfg = {k: tuple(v) if isinstance(v, list) else v for k, v in d.get("config", {}).items()}
+            out = cls(ModelConfig(**cfg), d.get("metadata", {}))
+            out._fwd.set_hypers(d["hyperparameters"]["forward"])
+            out._inv.set_hypers(d["hyperparameters"]["inverse"])
+            dataset = PushDataset.from_dict(d["dataset"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelError(f"bad model document: {exc}") from exc
+        return out.refit(dataset)
+
+    def copy(self) -> PushModels:
+        """Deep copy (for transfer to another object)."""
+        return _copy.deepcopy(self)
+
+    def sklearn_regressors(self) -> tuple[list, list]:
+        """Fixed-kernel scikit-learn regressors equal to the columns (naive baseline, bench only)."""
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+        self._check()
+        out = []
+        for bank in (self._fwd, self._inv):
+            regs = []
+            Yn = (bank.Y - bank.y_mean) / bank.y_std
+            for j in range(len(bank.amplitude)):
+                k = ConstantKernel(bank.amplitude[j], "fixed") * RBF(bank.length_scales[j], "fixed") \
+                    + WhiteKernel(bank.noise[j], "fixed")
+                regs.append(GaussianProcessRegressor(k, alpha=self.config.jitter, optimizer=None)
+                            .fit(bank.X, Yn[:, j]))
+            out.append(regs)
+        return out[0], out[1]
+
+    def bank(self, which: str) -> GPBank:
+        """The ``"forward"`` or ``"inverse"`` GP bank (for the naive baseline and tests)."""
+        return self._fwd if which == "forward" else self._inv

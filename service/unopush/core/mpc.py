@@ -1,0 +1,272 @@
+"""Sampling MPC over learned push models (paper Alg. 4), vectorised over the Q rollouts.
+
+Per horizon step k all Q rollouts are advanced together: one ``inverse`` and one ``forward`` model
+call for the whole batch. Nearest waypoints are searched in a window ahead of each rollout's own
+(monotonic) index, because the reference may be closed (a circle).
+
+Costs (``MPCConfig.cost``):
+
+* ``"paper"``: sum_k min_j Delta(Y_j, X_k) (Eq. 5). Kept as the baseline; it does not reward
+  progress, so a rollout that stays on the path without moving scores as well as one that advances.
+* ``"progress"`` (default, a deviation from the paper): the paper's term plus
+  ``progress_weight`` times the arc length NOT covered by the rollout's end relative to the
+  nominal advance ``L * step_m``; see docs/algorithm.md for the closed-loop comparison.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from unopush.core.controls import control_distance
+from unopush.core.se2 import ANGLE_WEIGHT, nearest_waypoint, relative_xyt, wrap_angle
+
+
+@runtime_checkable
+class RolloutModel(Protocol):
+    """What the MPC needs from a push model: batched Gamma and Gamma^-1."""
+
+    def forward(self, U: np.ndarray) -> np.ndarray:  # (n, 2) rad -> (n, 3) m, m, rad
+        ...
+
+    def inverse(self, G: np.ndarray) -> np.ndarray:  # (n, 3) -> (n, 2)
+        ...
+
+
+@dataclass(frozen=True)
+class MPCConfig:
+    """Sampling MPC settings.
+
+    horizon: L steps; samples: Q rollouts (0 = greedy Gamma^-1); perturb_*: std of the random
+    SE(2) perturbation g_xi (m, rad); angle_weight: Delta's m/rad; window: waypoints searched
+    ahead of the progress index for the current pose; rollout_window: waypoints searched ahead of a
+    rollout's index per step (about one spacing per step);
+    cost: "progress" or "paper"; progress_weight: dimensionless weight of the
+    progress shortfall (m); step_m: nominal object advance per control (m) for that term;
+    include_greedy: rollout 0 is unperturbed (so MPC never does worse than greedy in-model).
+    clamp_desired: scale desired motions longer than the model's ``typical_step_m`` down to it
+    (direction kept): a GP extrapolating beyond the motions it saw regresses to its mean control.
+    switch_cost_m: cost (m) added to rollouts whose first control fails the smoothening test
+    ``||u_prev - u|| < sigma`` (it forces a slow reposition around the object); deviation.
+    """
+
+    horizon: int = 20
+    samples: int = 50
+    perturb_xy_m: float = 0.002
+    perturb_theta_rad: float = 0.05
+    angle_weight: float = ANGLE_WEIGHT
+    window: int = 30
+    rollout_window: int = 8
+    cost: str = "progress"
+    progress_weight: float = 0.5
+    step_m: float = 0.005
+    include_greedy: bool = True
+    clamp_desired: bool = True
+    switch_cost_m: float = 0.02
+    sigma: float = 0.3
+
+
+@dataclass
+class MPCResult:
+    """control (2,) rad; cost (m, of the chosen rollout); best_rollout (L+1, 3) predicted poses;
+    target_index: waypoint the first step aims at; costs: (Q,) all rollout costs."""
+
+    control: np.ndarray
+    cost: float
+    best_rollout: np.ndarray
+    target_index: int
+    costs: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+def _cumlen(reference: np.ndarray) -> np.ndarray:
+    seg = np.hypot(*np.diff(reference[:, :2], axis=0).T)
+    return np.concatenate([[0.0], np.cumsum(seg)])
+
+
+def clamp_motions(G: np.ndarray, model, cfg: MPCConfig) -> np.ndarray:
+    """Scale rows of ``G`` (n, 3) whose translation exceeds ``model.typical_step_m`` (in place)."""
+    step = getattr(model, "typical_step_m", None) if cfg.clamp_desired else None
+    if step:
+        n = np.hypot(G[:, 0], G[:, 1])
+        f = np.minimum(1.0, step / np.maximum(n, 1e-12))
+        G *= f[:, None]
+    return G
+
+
+def greedy_control(pose_xyt, reference, progress_index: int, model: RolloutModel, cfg: MPCConfig):
+    """Q = 0: ``Gamma^-1(X^-1 Y_{j*+1})`` (clamped, see ``clamp_motions``) with j* the nearest
+    waypoint in the window. Returns (u, j*, j*+1)."""
+    ref = np.asarray(reference, dtype=float)
+    j = nearest_waypoint(pose_xyt, ref, progress_index, cfg.window, cfg.angle_weight)
+    target = min(j + 1, len(ref) - 1)
+    g = relative_xyt(np.asarray(pose_xyt, dtype=float), ref[target])
+    return model.inverse(clamp_motions(g[None], model, cfg))[0], j, target
+
+
+def prepare_reference(reference) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Split a ``(M, 3)`` reference into x, y, unwrapped heading and cumulative arc length (m).
+
+    Unwrapped headings let the hot loop take heading differences without wrapping: the rollout
+    heading is started on the branch nearest the reference and evolves continuously.
+    """
+    ref = np.asarray(reference, dtype=float)
+    return (np.ascontiguousarray(ref[:, 0]), np.ascontiguousarray(ref[:, 1]), np.unwrap(ref[:, 2]),
+            _cumlen(ref))
+
+
+def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, cfg: MPCConfig,
+                rng: np.random.Generator, prepared=None, u_prev=None) -> MPCResult:
+    """Alg. 4: choose the first control of the best of Q sampled rollouts of length L.
+
+    ``reference`` is ``(M, 3)`` waypoints (m, m, rad); ``progress_index`` the monotonic index of
+    the object's progress; ``prepared`` optional ``prepare_reference(reference)`` to skip that work;
+    ``u_prev`` the previously executed control (for ``switch_cost_m``), None if there is none.
+    """
+    ref = np.asarray(reference, dtype=float)
+    pose = np.asarray(pose_xyt, dtype=float)
+    M, Q, L = len(ref), int(cfg.samples), int(cfg.horizon)
+    if Q <= 0 or L <= 0:
+        u, j, target = greedy_control(pose, ref, progress_index, model, cfg)
+        return MPCResult(u, 0.0, pose[None].copy(), target)
+    rx, ry, rt, s = prepare_reference(ref) if prepared is None else prepared
+    start = int(min(max(progress_index, 0), M - 1))
+    j0 = nearest_waypoint(pose, ref, start, cfg.window, cfg.angle_weight)
+    aw = cfg.angle_weight
+    offs = np.arange(int(cfg.rollout_window))
+    # all perturbations at once: (L, Q, 3); rollout 0 unperturbed if include_greedy
+    xi = rng.normal(size=(L, Q, 3)) * np.array([cfg.perturb_xy_m, cfg.perturb_xy_m, cfg.perturb_theta_rad])
+    if cfg.include_greedy:
+        xi[:, 0] = 0.0
+    cxi, sxi = np.cos(xi[..., 2]), np.sin(xi[..., 2])
+    theta0 = rt[j0] + float(wrap_angle(pose[2] - rt[j0]))  # heading on the reference's branch
+    x = np.full(Q, pose[0])
+    y = np.full(Q, pose[1])
+    t = np.full(Q, theta0)
+    idx = np.full(Q, j0)
+    traj = np.empty((L + 1, 3, Q))
+    traj[0] = (x, y, t)
+    cost = np.zeros(Q)
+    rows = np.arange(Q)
+    last = M - 1
+    G = np.empty((Q, 3))
+    u0 = None
+    for k in range(L + 1):
+        if k > 0:
+            # nearest waypoint in a short window ahead of each rollout's own index (monotonic)
+            cand = idx[:, None] + offs
+            np.minimum(cand, last, out=cand)
+            d = np.hypot(rx[cand] - x[:, None], ry[cand] - y[:, None])
+            if aw:
+                d += aw * np.abs(rt[cand] - t[:, None])
+            jj = d.argmin(axis=1)
+            idx = cand[rows, jj]
+            cost += d[rows, jj]  # min_j Delta(Y_j, X_k), k = 1..L
+            if k == L:
+                break
+        tg = np.minimum(idx + 1, last)
+        # desired body-frame motion g = X^-1 Y_{j*+1}, then g . g_xi
+        c, sn = np.cos(t), np.sin(t)
+        dx, dy = rx[tg] - x, ry[tg] - y
+        gx, gy, gt = c * dx + sn * dy, c * dy - sn * dx, rt[tg] - t
+        cg, sg = np.cos(gt), np.sin(gt)
+        xk, yk = xi[k, :, 0], xi[k, :, 1]
+        G[:, 0] = gx + cg * xk - sg * yk
+        G[:, 1] = gy + sg * xk + cg * yk
+        G[:, 2] = gt + xi[k, :, 2]
+        U = model.inverse(clamp_motions(G, model, cfg))
+        if k == 0:
+            u0 = U
+        g = model.forward(U)
+        # X_{k+1} = X_k . Gamma(u)
+        x = x + c * g[:, 0] - sn * g[:, 1]
+        y = y + sn * g[:, 0] + c * g[:, 1]
+        t = t + g[:, 2]
+        traj[k + 1] = (x, y, t)
+    del cxi, sxi
+    if cfg.cost == "progress":
+        nominal = min(L * cfg.step_m, s[-1] - s[j0])
+        shortfall = np.maximum(nominal - (s[idx] - s[j0]), 0.0)
+        cost += cfg.progress_weight * shortfall
+    elif cfg.cost != "paper":
+        raise ValueError(f"unknown MPC cost {cfg.cost!r}")
+    if u_prev is not None and cfg.switch_cost_m:
+        cost += cfg.switch_cost_m * (control_distance(u0, np.asarray(u_prev, dtype=float)) >= cfg.sigma)
+    q = int(np.argmin(cost))
+    best = traj[:, :, q].copy()
+    best[:, 2] = wrap_angle(best[:, 2])
+    return MPCResult(u0[q].copy(), float(cost[q]), best, min(j0 + 1, last), cost)
+
+
+def traj_first_target(ref: np.ndarray, pose: np.ndarray, progress_index: int, cfg: MPCConfig) -> int:
+    """Index of Y_{j*+1} for the current pose (for reporting)."""
+    return nearest_waypoint(pose, ref, progress_index, cfg.window, cfg.angle_weight) + 1
+
+
+def naive_mpc_control(pose_xyt, reference, progress_index: int, model, cfg: MPCConfig,
+                      rng: np.random.Generator) -> MPCResult:
+    """The naive baseline of Alg. 4 for the benchmark: loops over rollouts and steps and calls
+    scikit-learn ``predict`` once per output column per step per rollout. ``model`` must be a
+    ``PushModels`` (it provides the equivalent scikit-learn regressors)."""
+    ref = np.asarray(reference, dtype=float)
+    pose = np.asarray(pose_xyt, dtype=float)
+    fwd_regs, inv_regs = model.sklearn_regressors()
+    fb, ib = model.bank("forward"), model.bank("inverse")
+
+    def inv(g):
+        x = model.motion_features(g[None])
+        y = np.array([r.predict(x)[0] for r in inv_regs]) * ib.y_std + ib.y_mean
+        lim = model.config.beta_limit_rad
+        return np.array([np.arctan2(y[1], y[0]), np.clip(y[2], -lim, lim)])
+
+    def fwd(u):
+        x = model.control_features(u[None])
+        y = np.array([r.predict(x)[0] for r in fwd_regs]) * fb.y_std + fb.y_mean
+        return y * model._out_scale
+
+    from unopush.core.se2 import compose_xyt, distance
+
+    M = len(ref)
+    s = _cumlen(ref)
+    best = (np.inf, None, None)
+    for _q in range(max(cfg.samples, 1)):
+        X, idx, cost, u0, traj = pose.copy(), progress_index, 0.0, None, [pose.copy()]
+        for k in range(cfg.horizon):
+            idx = nearest_waypoint(X, ref, idx, cfg.window, cfg.angle_weight)
+            if k > 0:
+                cost += float(distance(X, ref[idx], cfg.angle_weight))
+            g = relative_xyt(X, ref[min(idx + 1, M - 1)])
+            xi = rng.normal(size=3) * np.array([cfg.perturb_xy_m, cfg.perturb_xy_m, cfg.perturb_theta_rad])
+            u = inv(clamp_motions(compose_xyt(g, xi)[None], model, cfg)[0])
+            u0 = u if k == 0 else u0
+            X = compose_xyt(X, fwd(u))
+            traj.append(X)
+        idx = nearest_waypoint(X, ref, idx, cfg.window, cfg.angle_weight)
+        cost += float(distance(X, ref[idx], cfg.angle_weight))
+        if cfg.cost == "progress":
+            nominal = min(cfg.horizon * cfg.step_m, s[-1] - s[progress_index])
+            cost += cfg.progress_weight * max(nominal - (s[idx] - s[progress_index]), 0.0)
+        if cost < best[0]:
+            best = (cost, u0, np.array(traj))
+    return MPCResult(best[1], best[0], best[2], traj_first_target(ref, pose, progress_index, cfg))
+
+
+# One registry of rollout-model factories (hand-written, one place).
+def _push_models_from_dict(d: dict):
+    from unopush.core.gp import PushModels
+
+    return PushModels.from_dict(d)
+
+
+MODEL_FACTORIES = {"unopush.models/1": _push_models_from_dict}
+
+
+def model_from_dict(d: dict) -> RolloutModel:
+    """Build a rollout model from its serialised form, dispatching on ``d["format"]``."""
+    from unopush.errors import ModelError
+
+    fmt = d.get("format") if isinstance(d, dict) else None
+    if fmt not in MODEL_FACTORIES:
+        raise ModelError(f"unknown model format {fmt!r}")
+    return MODEL_FACTORIES[fmt](d)

@@ -1,0 +1,202 @@
+"""Per-tick sessions run by the 20 Hz loop: ``Explorer`` (Alg. 2) and ``Tracker`` (Alg. 1).
+
+Both are pure: ``tick(TickInput) -> TickOutput`` with no I/O; randomness from the Generator given.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from unopush.core.dataset import PushDataset
+from unopush.core.execution import ExecStep, ExecutionConfig, PushExecutor, PushOutcome
+from unopush.core.mpc import MPCConfig, mpc_control, prepare_reference
+from unopush.core.se2 import nearest_waypoint
+from unopush.core.trajectories import Reference, point_to_polyline
+
+
+@dataclass
+class TickInput:
+    """Latest observation: object pose (3,) (m, m, rad), pusher position (2,) (m), time (s)."""
+
+    object_pose: np.ndarray
+    pusher_xy: np.ndarray
+    time_s: float = 0.0
+
+
+@dataclass
+class TickOutput:
+    """Pusher command for the next tick and the session's state."""
+
+    path: np.ndarray
+    speed_mps: float
+    phase: str  # "exploring" | "tracking" | "done" | "failed"
+    done: bool
+    failure: str | None
+    pushes_done: int
+    progress: float  # 0..1
+    error_m: float  # distance of the object to the reference (0 while exploring)
+    control: np.ndarray | None
+
+
+def _hold(pusher) -> np.ndarray:
+    return np.asarray(pusher, dtype=float)[None].copy()
+
+
+class Explorer:
+    """Alg. 2: ``n_pushes`` random controls a ~ U[0, 2 pi), b ~ U[-beta_max, beta_max] (rad),
+    each executed normally; pushes that never touch the object are retried, not recorded."""
+
+    def __init__(self, n_pushes: int = 10, exec_cfg: ExecutionConfig | None = None,
+                 rng: np.random.Generator | None = None, beta_max_rad: float = 0.2,
+                 max_misses: int = 10, epsilon: float = 0.05):
+        self.n_pushes = int(n_pushes)
+        self.exec = PushExecutor(exec_cfg)
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.beta_max = beta_max_rad
+        self.max_misses = max_misses
+        self.dataset = PushDataset(epsilon)
+        self.misses = 0
+        self.outcomes: list[PushOutcome] = []
+        self._state = "exploring"
+        self._failure: str | None = None
+
+    def _out(self, step: ExecStep | None, pusher) -> TickOutput:
+        done = self._state == "done"
+        path = step.path if step is not None else _hold(pusher)
+        speed = step.speed_mps if step is not None else 0.0
+        return TickOutput(path, speed, self._state, done, self._failure, len(self.dataset),
+                          len(self.dataset) / max(self.n_pushes, 1), 0.0,
+                          None if self.exec.u is None else self.exec.u.copy())
+
+    def tick(self, inp: TickInput) -> TickOutput:
+        if self._state != "exploring":
+            return self._out(None, inp.pusher_xy)
+        step = self.exec.tick(inp.object_pose, inp.pusher_xy) if self.exec.busy else None
+        if step is not None and step.finished is not None:
+            o = step.finished
+            self.outcomes.append(o)
+            if o.touched:
+                self.dataset.append(o.u, o.motion)
+                self.misses = 0
+            else:
+                self.misses += 1
+                if self.misses >= self.max_misses:
+                    self._state, self._failure = "failed", f"no contact for {self.misses} pushes"
+                    return self._out(None, inp.pusher_xy)
+        if len(self.dataset) >= self.n_pushes:
+            self._state = "done"
+            return self._out(None, inp.pusher_xy)
+        if not self.exec.busy:
+            u = np.array([self.rng.uniform(0.0, 2 * np.pi), self.rng.uniform(-self.beta_max, self.beta_max)])
+            self.exec.start(u, inp.object_pose, inp.pusher_xy, None)
+            step = self.exec.tick(inp.object_pose, inp.pusher_xy)
+        return self._out(step, inp.pusher_xy)
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Termination and safety: goal tolerance delta (m, position to the last waypoint, checked only
+    within ``goal_window`` waypoints of the end because references may be closed); run-away error
+    (m); consecutive no-contact pushes; tick limit; progress window (waypoints)."""
+
+    goal_tolerance_m: float = 0.004
+    goal_window: int = 3
+    runaway_error_m: float = 0.03
+    max_no_contact: int = 5
+    max_ticks: int = 20000
+    window: int = 30
+
+
+class Tracker:
+    """Alg. 1: MPC -> (smoothened) execution -> online update, once per completed control.
+
+    ``models`` must offer ``forward``, ``inverse`` and ``refit(dataset)``; ``dataset`` defaults to
+    the models' own. After each touched push with ``online_update`` the sample is added with the
+    epsilon rule and the models are refitted with fixed hyper-parameters; re-optimising them is
+    left to the caller (``tracker.models.fit(tracker.dataset)``), off the loop.
+    """
+
+    def __init__(self, models, reference: Reference | np.ndarray, mpc_cfg: MPCConfig | None = None,
+                 exec_cfg: ExecutionConfig | None = None, online_update: bool = True,
+                 rng: np.random.Generator | None = None, dataset: PushDataset | None = None,
+                 cfg: TrackerConfig | None = None):
+        self.models = models
+        self.reference = reference if isinstance(reference, Reference) else Reference(np.asarray(reference, float))
+        self.ref = self.reference.points
+        self._prepared = prepare_reference(self.ref)
+        self.mpc_cfg = mpc_cfg or MPCConfig()
+        self.exec = PushExecutor(exec_cfg)
+        self.online_update = online_update
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.dataset = dataset if dataset is not None else models.dataset.copy()
+        self.cfg = cfg or TrackerConfig()
+        self.progress_index = 0
+        self.pushes_done = 0
+        self.no_contact = 0
+        self.ticks = 0
+        self.path: list[np.ndarray] = []
+        self.outcomes: list[PushOutcome] = []
+        self.last_u: np.ndarray | None = None
+        self.state = "tracking"
+        self.failure: str | None = None
+        self.error_m = 0.0
+        self.mpc_result = None
+
+    def _out(self, path, speed) -> TickOutput:
+        M = len(self.ref)
+        return TickOutput(path, speed, self.state, self.state == "done", self.failure, self.pushes_done,
+                          self.progress_index / max(M - 1, 1), self.error_m,
+                          None if self.exec.u is None else self.exec.u.copy())
+
+    def _fail(self, reason: str, pusher) -> TickOutput:
+        self.state, self.failure = "failed", reason
+        return self._out(_hold(pusher), 0.0)
+
+    def tick(self, inp: TickInput) -> TickOutput:
+        if self.state != "tracking":
+            return self._out(_hold(inp.pusher_xy), 0.0)
+        pose = np.asarray(inp.object_pose, dtype=float)
+        c, M = self.cfg, len(self.ref)
+        self.ticks += 1
+        self.path.append(pose.copy())
+        j = nearest_waypoint(pose, self.ref, self.progress_index, c.window, self.mpc_cfg.angle_weight)
+        self.progress_index = max(self.progress_index, j)
+        lo = max(self.progress_index - 1, 0)
+        self.error_m = float(point_to_polyline(pose[None, :2], self.ref[lo:self.progress_index + c.window])[0])
+        if self.progress_index >= M - 1 or (
+            self.progress_index >= M - 1 - c.goal_window
+            and np.hypot(*(pose[:2] - self.ref[-1, :2])) < c.goal_tolerance_m
+        ):
+            self.state = "done"
+            return self._out(_hold(inp.pusher_xy), 0.0)
+        if self.error_m > c.runaway_error_m:
+            return self._fail(f"run-away: error {self.error_m * 1e3:.1f} mm above "
+                              f"{c.runaway_error_m * 1e3:.0f} mm", inp.pusher_xy)
+        if self.ticks > c.max_ticks:
+            return self._fail(f"max ticks ({c.max_ticks}) reached", inp.pusher_xy)
+        step = self.exec.tick(pose, inp.pusher_xy) if self.exec.busy else None
+        if step is not None and step.finished is not None:
+            self._on_outcome(step.finished)
+            if self.no_contact >= c.max_no_contact:
+                return self._fail(f"no contact for {self.no_contact} pushes", inp.pusher_xy)
+        if not self.exec.busy:
+            self.mpc_result = mpc_control(pose, self.ref, self.progress_index, self.models, self.mpc_cfg,
+                                          self.rng, self._prepared, self.last_u)
+            self.exec.start(self.mpc_result.control, pose, inp.pusher_xy, self.last_u)
+            step = self.exec.tick(pose, inp.pusher_xy)
+        return self._out(step.path, step.speed_mps)
+
+    def _on_outcome(self, o: PushOutcome) -> None:
+        self.outcomes.append(o)
+        if not o.touched:
+            self.no_contact += 1
+            self.last_u = None  # a missed push: execute the next control normally
+            return
+        self.no_contact = 0
+        self.pushes_done += 1
+        self.last_u = o.u.copy()
+        if self.online_update:
+            self.dataset.add(o.u, o.motion)
+            self.models.refit(self.dataset)

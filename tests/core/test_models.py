@@ -1,0 +1,82 @@
+"""GP models: save/load identity, NumPy hot path == scikit-learn, Q = 0 == greedy."""
+
+import json
+
+import numpy as np
+import pytest
+from unopush.core.dataset import PushDataset
+from unopush.core.gp import PushModels
+from unopush.core.mpc import MPCConfig, clamp_motions, mpc_control, naive_mpc_control
+from unopush.core.se2 import relative_xyt
+from unopush.core.trajectories import circle
+from unopush.errors import ModelError
+
+
+def make_dataset(n=20, seed=0):
+    rng = np.random.default_rng(seed)
+    ds = PushDataset()
+    for _ in range(n):
+        u = np.array([rng.uniform(0, 2 * np.pi), rng.uniform(-0.2, 0.2)])
+        g = np.array([-0.003 * np.cos(u.sum()), -0.003 * np.sin(u.sum()), 0.02 * u[1]])
+        ds.append(u, g + rng.normal(0, 1e-4, 3))
+    return ds
+
+
+@pytest.fixture(scope="module")
+def models():
+    return PushModels(metadata={"object": "test"}).fit(make_dataset(), rng=np.random.default_rng(1))
+
+
+def test_save_load_identical(models):
+    d = json.loads(json.dumps(models.to_dict(metadata={"source": "unit"})))
+    assert d["format"] == "unopush.models/1" and d["metadata"]["N"] == 20
+    loaded = PushModels.from_dict(d)
+    U = np.random.default_rng(2).uniform(-3, 3, (30, 2))
+    assert np.array_equal(loaded.forward(U), models.forward(U))
+    G = models.forward(U)
+    assert np.array_equal(loaded.inverse(G), models.inverse(G))
+    with pytest.raises(ModelError):
+        PushModels.from_dict({"format": "other"})
+
+
+def test_hot_path_equals_sklearn(models):
+    U = np.random.default_rng(3).uniform(-3, 3, (25, 2))
+    fwd, inv = models.sklearn_regressors()
+    b = models.bank("forward")
+    sk = np.stack([r.predict(models.control_features(U)) for r in fwd], 1) * b.y_std + b.y_mean
+    assert np.allclose(models.bank("forward").predict(models.control_features(U)), sk, atol=1e-9)
+    std = np.stack([r.predict(models.control_features(U), return_std=True)[1] for r in fwd], 1) * b.y_std
+    assert np.allclose(b.predict_std(models.control_features(U)), std, atol=1e-7)
+
+
+def test_forward_learns_and_inverse_roundtrip(models):
+    u = np.array([[np.pi, 0.0]])  # push from -x towards +x
+    g = models.forward(u)[0]
+    assert g[0] > 0.002 and abs(g[1]) < 0.001
+    assert abs(models.inverse(g[None])[0, 0] - np.pi) % (2 * np.pi) < 0.3
+
+
+def test_q0_equals_greedy(models):
+    ref = circle(0.15).points
+    pose = np.array([0.001, -0.001, 0.02])
+    res = mpc_control(pose, ref, 0, models, MPCConfig(samples=0), np.random.default_rng(0))
+    g = relative_xyt(pose, ref[1])
+    expected = models.inverse(clamp_motions(g[None], models, MPCConfig()))[0]
+    assert np.array_equal(res.control, expected)
+
+
+def test_mpc_runs_and_naive_agrees_in_shape(models):
+    ref = circle(0.15).points
+    cfg = MPCConfig(samples=10, horizon=5)
+    r = mpc_control([0, 0, 0], ref, 0, models, cfg, np.random.default_rng(0))
+    assert r.control.shape == (2,) and r.best_rollout.shape == (6, 3) and np.isfinite(r.cost)
+    n = naive_mpc_control([0, 0, 0], ref, 0, models, MPCConfig(samples=2, horizon=3), np.random.default_rng(0))
+    assert n.control.shape == (2,)
+
+
+def test_refit_and_copy(models):
+    m = models.copy()
+    ds = m.dataset.copy()
+    ds.add([0.5, 0.0], [0.001, 0.001, 0.0])
+    m.refit(ds)
+    assert len(m.dataset) == len(ds) and len(models.dataset) == 20
