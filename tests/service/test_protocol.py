@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from unopush import protocol as p
 from unopush.errors import ProtocolError
 

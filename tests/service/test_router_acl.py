@@ -8,7 +8,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from unopush.errors import TransportError
 from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
 

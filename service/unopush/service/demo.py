@@ -20,8 +20,8 @@ from unopush.errors import UnoPushError
 from unopush.service.supervisor import UNOPUSH, Stack, StackConfig
 
 # where object A is put for tracking: the anchored circle (centre 0.15 m to its left) then lies
-# around the table centre, inside the workspace
-TRACK_START_POSE = ("0.0", "-0.15", "0.0")
+# in the middle of the sim's workspace (x in [-0.22, 0.18], y in [-0.30, 0.30])
+TRACK_START_POSE = ("-0.02", "-0.15", "0.0")
 
 
 def _run(argv: list[str], timeout_s: float) -> tuple[int, str]:

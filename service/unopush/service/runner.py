@@ -62,6 +62,20 @@ class GoalContext:
     make_ticker: object  # () -> Ticker
 
 
+# pusher targets are kept this far inside the endpoint's workspace (the endpoint refuses the rest)
+WORKSPACE_CLAMP_MARGIN_M = 0.002
+
+
+def clamp_to_workspace(path: np.ndarray, workspace) -> np.ndarray:
+    """Repositioning routes on the virtual circle may leave the workspace near its edges; clamp
+    them inside (the endpoint would refuse the whole command) rather than abort the goal."""
+    if workspace is None:
+        return path
+    (x0, x1), (y0, y1) = workspace
+    m = WORKSPACE_CLAMP_MARGIN_M
+    return np.clip(path, [x0 + m, y0 + m], [x1 - m, y1 - m])
+
+
 def percentile(values: list[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else 0.0
 
@@ -242,8 +256,9 @@ class GoalRun:
                 t0 = time.perf_counter()
                 out: TickOutput = await asyncio.to_thread(self._tick_in_thread, stepper, inp)
                 self.compute_ms.append((time.perf_counter() - t0) * 1e3)
-                if len(out.path):
-                    await ctx.endpoint.command("path", np.asarray(out.path).tolist(), out.speed_mps, tick.index)
+                if len(out.path) and out.speed_mps > 0:  # a zero-speed path means "hold": send nothing
+                    path = clamp_to_workspace(np.asarray(out.path, dtype=float), ctx.endpoint.workspace)
+                    await ctx.endpoint.command("path", path.tolist(), out.speed_mps, tick.index)
             finally:
                 ticker.done(tick)
             self.ticks += 1

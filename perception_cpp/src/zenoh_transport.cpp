@@ -1,0 +1,203 @@
+#include "zenoh_transport.hpp"
+
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+#include <vector>
+
+#include <pybind11/embed.h>
+#include <pybind11/functional.h>
+
+namespace py = pybind11;
+
+namespace unop {
+
+struct ZenohTransport::Impl {
+  TransportOptions opt;
+  TransportHandlers h;
+  bool interpreter = false;
+  bool closed = false;
+  std::optional<py::gil_scoped_release> released;
+  py::object zenoh, session, pose_pub, status_pub, sub_image, sub_info, queryable, token, json_encoding;
+  std::string k_image, k_info, k_pose, k_status, k_alive;
+
+  void start() {
+    py::initialize_interpreter(false);  // no Python signal handlers: the C++ main owns SIGINT/SIGTERM
+    interpreter = true;
+    py::module_ site = py::module_::import("site");
+    std::string paths = opt.pythonpath;
+    std::stringstream ss(paths);
+    std::string p;
+    while (std::getline(ss, p, ':'))
+      if (!p.empty()) site.attr("addsitedir")(p);
+    try {
+      zenoh = py::module_::import("zenoh");
+    } catch (const py::error_already_set& e) {
+      throw std::runtime_error(std::string("cannot import the eclipse-zenoh Python package (site dirs '") + paths +
+                               "'; set UNOPUSH_PYTHONPATH or --pythonpath): " + e.what());
+    }
+    py::module_ json = py::module_::import("json");
+    py::object conf = zenoh.attr("Config")();
+    auto ins = [&](const char* k, const std::string& v) { conf.attr("insert_json5")(k, v); };
+    ins("mode", "\"client\"");
+    ins("connect/endpoints", py::str(json.attr("dumps")(py::make_tuple(opt.connect))).cast<std::string>());
+    ins("scouting/multicast/enabled", "false");
+    ins("transport/link/tx/lease", std::to_string(opt.link_lease_ms));
+    try {
+      session = zenoh.attr("open")(conf);
+    } catch (const py::error_already_set& e) {
+      throw std::runtime_error("cannot open a Zenoh session to " + opt.connect + ": " + e.what());
+    }
+    std::string pre = opt.prefix;
+    while (!pre.empty() && pre.back() == '/') pre.pop_back();
+    k_image = pre + "/camera/" + opt.camera + "/image";
+    k_info = pre + "/camera/" + opt.camera + "/info";
+    k_pose = pre + "/object/pose";
+    k_status = pre + "/status/perception";
+    k_alive = pre + "/alive/perception";
+    json_encoding = zenoh.attr("Encoding").attr("APPLICATION_JSON");
+    pose_pub = session.attr("declare_publisher")(k_pose, py::arg("encoding") = json_encoding);
+    status_pub = session.attr("declare_publisher")(k_status, py::arg("encoding") = json_encoding);
+
+    // Keep every callback short: it runs on a Zenoh thread holding the GIL.
+    py::cpp_function frame_cb([this](py::object sample) {
+      try {
+        py::object payload = sample.attr("payload").attr("to_bytes")();
+        char* data = nullptr;
+        Py_ssize_t n = 0;
+        if (PyBytes_AsStringAndSize(payload.ptr(), &data, &n) != 0) {
+          PyErr_Clear();
+          n = 0;
+        }
+        std::optional<std::string> att;
+        py::object a = sample.attr("attachment");
+        if (!a.is_none()) {
+          try {
+            att = a.attr("to_string")().cast<std::string>();
+          } catch (const py::error_already_set&) {
+            att.reset();  // not UTF-8
+          }
+        }
+        if (h.on_frame) h.on_frame(reinterpret_cast<const uint8_t*>(data), static_cast<size_t>(n), att);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "uno-perception: frame callback: %s\n", e.what());
+      }
+    });
+    py::cpp_function info_cb([this](py::object sample) {
+      try {
+        std::string s = sample.attr("payload").attr("to_bytes")().cast<std::string>();
+        if (h.on_info) h.on_info(s);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "uno-perception: camera info callback: %s\n", e.what());
+      }
+    });
+    py::cpp_function query_cb([this](py::object query) {
+      try {
+        std::string s = h.status ? h.status() : "{}";
+        query.attr("reply")(k_status, py::bytes(s), py::arg("encoding") = json_encoding);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "uno-perception: status query: %s\n", e.what());
+      }
+    });
+    sub_image = session.attr("declare_subscriber")(k_image, frame_cb);
+    sub_info = session.attr("declare_subscriber")(k_info, info_cb);
+    queryable = session.attr("declare_queryable")(k_status, query_cb);
+    token = session.attr("liveliness")().attr("declare_token")(k_alive);
+    released.emplace();  // from here on the main thread runs without the GIL
+  }
+
+  void shutdown() {
+    if (closed || !interpreter) return;
+    closed = true;
+    released.reset();  // re-acquire on the main thread
+    auto undeclare = [](py::object& o) {
+      if (!o || o.is_none()) return;
+      try {
+        o.attr("undeclare")();
+      } catch (const py::error_already_set&) {
+      }
+      o = py::object();
+    };
+    undeclare(token);
+    undeclare(queryable);
+    undeclare(sub_image);
+    undeclare(sub_info);
+    undeclare(pose_pub);
+    undeclare(status_pub);
+    if (session) {
+      try {
+        session.attr("close")();
+      } catch (const py::error_already_set&) {
+      }
+    }
+    session = py::object();
+    json_encoding = py::object();
+    zenoh = py::object();
+    py::finalize_interpreter();
+    interpreter = false;
+  }
+};
+
+ZenohTransport::ZenohTransport(const TransportOptions& opt, TransportHandlers handlers) : impl_(new Impl) {
+  impl_->opt = opt;
+  impl_->h = std::move(handlers);
+  try {
+    impl_->start();
+  } catch (const py::error_already_set& e) {
+    std::string what = e.what();
+    impl_->shutdown();
+    throw std::runtime_error(what);
+  } catch (...) {
+    impl_->shutdown();
+    throw;
+  }
+}
+
+ZenohTransport::~ZenohTransport() { close(); }
+
+void ZenohTransport::close() {
+  if (impl_) impl_->shutdown();
+}
+
+void ZenohTransport::publish_pose(const std::string& json) {
+  if (impl_->closed) return;
+  py::gil_scoped_acquire gil;
+  try {
+    impl_->pose_pub.attr("put")(py::bytes(json));
+  } catch (const py::error_already_set& e) {
+    std::fprintf(stderr, "uno-perception: publish pose: %s\n", e.what());
+  }
+}
+
+void ZenohTransport::publish_status(const std::string& json) {
+  if (impl_->closed) return;
+  py::gil_scoped_acquire gil;
+  try {
+    impl_->status_pub.attr("put")(py::bytes(json));
+  } catch (const py::error_already_set& e) {
+    std::fprintf(stderr, "uno-perception: publish status: %s\n", e.what());
+  }
+}
+
+void ZenohTransport::query_info() {
+  if (impl_->closed) return;
+  py::gil_scoped_acquire gil;
+  try {
+    Impl* self = impl_.get();
+    py::cpp_function reply_cb([self](py::object reply) {
+      try {
+        py::object ok = reply.attr("ok");
+        if (ok.is_none()) return;
+        std::string s = ok.attr("payload").attr("to_bytes")().cast<std::string>();
+        if (self->h.on_info) self->h.on_info(s);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "uno-perception: camera info reply: %s\n", e.what());
+      }
+    });
+    impl_->session.attr("get")(impl_->k_info, reply_cb, py::arg("timeout") = 1.0);
+  } catch (const py::error_already_set& e) {
+    std::fprintf(stderr, "uno-perception: camera info query: %s\n", e.what());
+  }
+}
+
+}  // namespace unop

@@ -1,0 +1,56 @@
+// The only code of uno-perception that knows about Python: Zenoh through the eclipse-zenoh Python
+// package in an embedded CPython interpreter (pybind11). Replace this one class (same interface) with
+// zenoh-c / zenoh-cpp when those are packaged.
+//
+// Threading: the constructor starts the interpreter on the calling (main) thread, opens the session,
+// declares everything and then releases the GIL for the object's lifetime. Callbacks run on Zenoh's
+// threads holding the GIL and must return quickly (copy and hand over). publish_*() and query_info()
+// take the GIL briefly from any thread. close() (or the destructor) must run on the constructing thread.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace unop {
+
+struct TransportOptions {
+  std::string connect = "tcp/127.0.0.1:7447";
+  std::string prefix = "uno/panda";
+  std::string camera = "top";
+  std::string pythonpath;  // extra site dirs, ':'-separated (default: the venv's site-packages, compiled in)
+  int link_lease_ms = 1000;
+};
+
+struct TransportHandlers {
+  // a sample on <prefix>/camera/<cam>/image: raw payload bytes (valid during the call) and the
+  // attachment text (nullopt when absent or not UTF-8)
+  std::function<void(const uint8_t* data, size_t size, const std::optional<std::string>& attachment)> on_frame;
+  // a CameraInfo payload (put on <prefix>/camera/<cam>/info or a reply to query_info())
+  std::function<void(const std::string& payload)> on_info;
+  // the ComponentStatus JSON to answer a query on <prefix>/status/perception
+  std::function<std::string()> status;
+};
+
+class ZenohTransport {
+ public:
+  ZenohTransport(const TransportOptions& opt, TransportHandlers handlers);  // throws std::runtime_error
+  ~ZenohTransport();
+  ZenohTransport(const ZenohTransport&) = delete;
+  ZenohTransport& operator=(const ZenohTransport&) = delete;
+
+  void publish_pose(const std::string& json);
+  void publish_status(const std::string& json);
+  // Ask the camera-info queryable; replies arrive through on_info (non-blocking).
+  void query_info();
+  void close();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace unop

@@ -1,0 +1,190 @@
+"""`unopush sim ...`: serve the PyBullet endpoint, or the small scene clients `reset` and `truth`.
+
+Exit codes of the clients: 0 success, 1 refused (the reason is printed), 3 no simulator answered.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+import threading
+from dataclasses import replace
+from pathlib import Path
+
+from unopush.errors import SpecError, TransportError
+from unopush.protocol import DEFAULT_PREFIX, Keys, SimReset, SimResetReply, TruthPose, decode
+from unopush.transport.session import DEFAULT_ENDPOINT, ZenohConfig, open_session
+
+from unopush_sim import spec as specs
+from unopush_sim.config import CameraConfig, SceneConfig, SimConfig
+
+EXIT_OK, EXIT_REFUSED, EXIT_NO_SIM = 0, 1, 3
+QUERY_TIMEOUT_S = 10.0
+
+
+def _common(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--connect", default=DEFAULT_ENDPOINT, help="Zenoh router endpoint (default %(default)s)")
+    ap.add_argument("--prefix", default=DEFAULT_PREFIX, help="key prefix (default %(default)s)")
+
+
+def serve_parser() -> argparse.ArgumentParser:
+    d = SimConfig()
+    ap = argparse.ArgumentParser(prog="unopush sim", description="PyBullet endpoint: Panda pusher, object, top camera.")
+    _common(ap)
+    obj = ap.add_mutually_exclusive_group()
+    obj.add_argument("--object", help=f"built-in object ({', '.join(specs.builtin_names())}), default X")
+    obj.add_argument("--object-spec", help="object spec JSON file (docs/objects.md)")
+    ap.add_argument("--pose", nargs=3, type=float, metavar=("X", "Y", "THETA"), default=list(d.pose),
+                    help="initial object pose in the table frame (m, m, rad)")
+    ap.add_argument("--seed", type=int, default=d.seed)
+    mode = ap.add_mutually_exclusive_group()
+    mode.add_argument("--lockstep", dest="mode", action="store_const", const="lockstep",
+                      help="advance one tick per ClockAck (default)")
+    mode.add_argument("--realtime", dest="mode", action="store_const", const="realtime",
+                      help="pace physics with the wall clock")
+    ap.add_argument("--tick-s", type=float, default=d.tick_s, help="lockstep tick of sim time (s)")
+    ap.add_argument("--lockstep-timeout-s", type=float, default=d.lockstep_timeout_s,
+                    help="wall time to wait for a ClockAck before stepping anyway (0: never wait)")
+    ap.add_argument("--camera-hz", type=float, default=d.camera_hz, help="realtime frame rate")
+    ap.add_argument("--camera-width", type=int, default=CameraConfig().width)
+    ap.add_argument("--camera-height", type=int, default=CameraConfig().height)
+    ap.add_argument("--encoding", choices=["mono8", "rgb8"], default=CameraConfig().encoding)
+    ap.add_argument("--no-camera", action="store_true", help="do not render (with --truth-as-pose for fast studies)")
+    ap.add_argument("--truth-as-pose", action="store_true",
+                    help="debug: publish ground truth as ObjectPose(source=truth) at every frame time")
+    ap.add_argument("--speed-limit-mps", type=float, default=d.speed_limit_mps)
+    ap.add_argument("--command-timeout-s", type=float, default=d.command_timeout_s,
+                    help="sim time without an accepted command while moving before a stop (0: off)")
+    ap.add_argument("--arm-visible", action="store_true", help="draw the Panda in the camera image")
+    ap.add_argument("--log-level", default="WARNING")
+    ap.set_defaults(mode="lockstep")
+    return ap
+
+
+def config_from_args(a: argparse.Namespace) -> SimConfig:
+    d = SimConfig()
+    cam = replace(CameraConfig(), width=a.camera_width, height=a.camera_height, encoding=a.encoding)
+    scene = replace(SceneConfig(), camera=cam, arm_visible=a.arm_visible)
+    return replace(d, connect=a.connect, prefix=a.prefix, object=a.object_spec or a.object or d.object,
+                   pose=tuple(a.pose), seed=a.seed, mode=a.mode, tick_s=a.tick_s,
+                   lockstep_timeout_s=a.lockstep_timeout_s, camera_hz=a.camera_hz, camera=not a.no_camera,
+                   truth_as_pose=a.truth_as_pose, speed_limit_mps=a.speed_limit_mps,
+                   command_timeout_s=a.command_timeout_s, scene=scene)
+
+
+def serve(argv: list[str]) -> int:
+    a = serve_parser().parse_args(argv)
+    logging.basicConfig(level=a.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    if a.tick_s <= 0 or a.camera_width <= 0 or a.camera_height <= 0 or a.camera_hz <= 0:
+        print("unopush sim: --tick-s, --camera-hz and the camera size must be positive", file=sys.stderr)
+        return 2
+    cfg = config_from_args(a)
+    try:
+        spec = specs.load_spec_file(a.object_spec) if a.object_spec else specs.resolve(cfg.object)
+    except SpecError as exc:
+        print(f"unopush sim: invalid object spec: {exc}", file=sys.stderr)
+        return 2
+    from unopush_sim.endpoint import SimEndpoint  # PyBullet and Zenoh only when serving
+
+    ep = SimEndpoint(cfg, spec)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        ep.start()
+    except TransportError as exc:
+        print(f"unopush sim: {exc}", file=sys.stderr)
+        return 3
+    print(f"READY sim {cfg.prefix}", flush=True)
+    try:
+        while not stop.is_set() and ep.thread.is_alive():
+            stop.wait(0.2)
+    finally:
+        ep.stop()
+    if ep._error is not None:
+        print(f"unopush sim: physics failed: {ep._error}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _get_one(connect: str, key: str, payload: bytes | None) -> bytes | None:
+    s = open_session(ZenohConfig(connect=connect))
+    try:
+        for reply in s.get(key, payload=payload, timeout=QUERY_TIMEOUT_S):
+            if reply.ok is not None:
+                return reply.ok.payload.to_bytes()
+        return None
+    finally:
+        s.close()
+
+
+def reset_main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(prog="unopush sim reset", description="reset the simulated scene")
+    _common(ap)
+    ap.add_argument("--object", required=True, help="built-in name or spec JSON file")
+    ap.add_argument("--pose", nargs=3, type=float, metavar=("X", "Y", "THETA"))
+    ap.add_argument("--seed", type=int)
+    a = ap.parse_args(argv)
+    if a.object in specs.builtin_names():
+        req = SimReset(object=a.object, pose=a.pose, seed=a.seed)
+    else:
+        try:
+            data = json.loads(Path(a.object).read_text())
+        except (OSError, ValueError) as exc:
+            print(f"refused: file: cannot read a JSON spec from {a.object}: {exc}")
+            return EXIT_REFUSED
+        if not isinstance(data, dict):
+            print("refused: file: a spec must be a JSON object")
+            return EXIT_REFUSED
+        req = SimReset(spec=data, pose=a.pose, seed=a.seed)
+    try:
+        raw = _get_one(a.connect, Keys(a.prefix).sim_reset, req.to_bytes())
+    except TransportError as exc:
+        print(f"no simulator: {exc}")
+        return EXIT_NO_SIM
+    if raw is None:
+        print(f"no simulator answered on {Keys(a.prefix).sim_reset}")
+        return EXIT_NO_SIM
+    rep = decode(SimResetReply, raw)
+    if not rep.ok:
+        print(f"refused: {rep.reason}")
+        return EXIT_REFUSED
+    print(f"reset: object {rep.object} at pose {rep.pose}")
+    return EXIT_OK
+
+
+def truth_main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(prog="unopush sim truth", description="print the ground-truth object pose")
+    _common(ap)
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args(argv)
+    try:
+        raw = _get_one(a.connect, Keys(a.prefix).sim_truth, None)
+    except TransportError as exc:
+        print(f"no simulator: {exc}")
+        return EXIT_NO_SIM
+    if raw is None:
+        print(f"no simulator answered on {Keys(a.prefix).sim_truth}")
+        return EXIT_NO_SIM
+    t = decode(TruthPose, raw)
+    if a.json:
+        print(json.dumps(t.to_dict()))
+    else:
+        print(f"{t.object}: x={t.x:.4f} m y={t.y:.4f} m theta={t.theta:.4f} rad (sim time {t.stamp_s:.3f} s)")
+    return EXIT_OK
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "reset":
+        return reset_main(argv[1:])
+    if argv and argv[0] == "truth":
+        return truth_main(argv[1:])
+    return serve(argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

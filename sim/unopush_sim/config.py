@@ -1,0 +1,80 @@
+"""Typed configuration of the simulator endpoint: one object with units and defaults, built once in
+``cli.main`` from the command line."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from unopush.protocol import DEFAULT_PREFIX
+from unopush.transport.session import DEFAULT_ENDPOINT
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """Rectangle of allowed pusher positions in the table frame (m)."""
+
+    x: tuple[float, float] = (-0.22, 0.18)
+    y: tuple[float, float] = (-0.30, 0.30)
+
+    def contains(self, x: float, y: float) -> str | None:
+        """None if inside, else the refusal reason."""
+        if not self.x[0] <= x <= self.x[1]:
+            return "outside workspace on x"
+        if not self.y[0] <= y <= self.y[1]:
+            return "outside workspace on y"
+        return None
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    name: str = "top"
+    width: int = 640                 # px
+    height: int = 480                # px
+    fov_deg: float = 41.1            # vertical field of view
+    eye_xyz: tuple[float, float, float] = (-0.02, 0.0, 0.80)   # m, table frame, looking straight down
+    up_xyz: tuple[float, float, float] = (1.0, 0.0, 0.0)       # table +x is "up" in the image
+    near_m: float = 0.05
+    far_m: float = 2.0
+    encoding: str = "mono8"          # mono8 | rgb8
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    physics_hz: float = 240.0
+    panda_base_xy: tuple[float, float] = (-0.50, 0.0)   # m, the Panda stands on the table at the -x edge
+    push_height_m: float = 0.02      # pusher tip above the table surface while pushing
+    pusher_radius_m: float = 0.01
+    pusher_length_m: float = 0.15    # rod below the hand
+    retract_m: float = 0.10          # "safe": lift by this much above the push height
+    table_size_m: tuple[float, float, float] = (1.4, 1.2, 0.05)
+    table_center_x_m: float = -0.1
+    arm: bool = True                 # False: a free kinematic pusher (physics-level tests)
+    arm_visible: bool = False        # draw the Panda in the camera image (it can occlude the tag)
+    workspace: Workspace = field(default_factory=Workspace)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.physics_hz
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    connect: str = DEFAULT_ENDPOINT
+    prefix: str = DEFAULT_PREFIX
+    object: str = "X"                # built-in name or spec file
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    seed: int = 0
+    mode: str = "lockstep"           # lockstep | realtime
+    tick_s: float = 0.05             # lockstep tick of sim time
+    lockstep_timeout_s: float = 1.0  # wall time to wait for a ClockAck before stepping anyway
+    camera_hz: float = 20.0          # realtime rendering rate
+    camera: bool = True              # False: no rendering (--no-camera)
+    truth_as_pose: bool = False
+    speed_limit_mps: float = 0.10
+    command_timeout_s: float = 0.5   # sim time without an accepted command while moving -> stop (0: off)
+    max_path_length_m: float = 20.0
+    state_hz: float = 120.0          # ee/state rate in sim time
+    truth_hz: float = 40.0           # realtime truth rate (lockstep: every tick)
+    lease_token_grace_s: float = 2.0  # wall time a new holder has to show its liveliness token
+    scene: SceneConfig = field(default_factory=SceneConfig)

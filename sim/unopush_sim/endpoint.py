@@ -1,0 +1,529 @@
+"""The simulator endpoint: the robot + camera + scene contract of UNO Push over Zenoh, backed by PyBullet.
+
+Threads: Zenoh callbacks only validate against plain Python state (under ``self._lock``) and enqueue;
+one physics thread owns the PyBullet client and does every step, render and publish.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import queue
+import threading
+import time
+from dataclasses import replace
+from typing import Any
+
+import zenoh
+from unopush.errors import ProtocolError, SpecError
+from unopush.protocol import (
+    CameraInfo,
+    Clock,
+    ClockAck,
+    ComponentStatus,
+    EeCommand,
+    EeCommandReply,
+    EeState,
+    ImageHeader,
+    Keys,
+    LeaseReply,
+    LeaseRequest,
+    ObjectPose,
+    SimReset,
+    SimResetReply,
+    TruthPose,
+    decode,
+)
+from unopush.transport.session import ZenohConfig, open_session
+
+from unopush_sim import spec as specs
+from unopush_sim.config import SimConfig
+from unopush_sim.motion import Motion, polyline_length
+from unopush_sim.scene import Scene
+
+log = logging.getLogger("unopush_sim")
+VERSION = "0.1.0"
+STATUS_PERIOD_S = 1.0      # wall, status heartbeat and camera info
+WAIT_SLICE_S = 0.005       # wall, granularity of the lockstep wait
+
+
+def _payload(query: zenoh.Query) -> bytes:
+    return query.payload.to_bytes() if query.payload is not None else b""
+
+
+def _seq_of(raw: bytes) -> int:
+    try:
+        seq = json.loads(raw).get("seq", -1)
+        return seq if isinstance(seq, int) and not isinstance(seq, bool) else -1
+    except Exception:  # noqa: BLE001 - best effort for the reply of a malformed command
+        return -1
+
+
+class SimEndpoint:
+    def __init__(self, cfg: SimConfig, initial_spec: specs.ObjectSpec):
+        self.cfg = cfg
+        self.keys = Keys(cfg.prefix)
+        self.spec = initial_spec
+        self.pose = tuple(cfg.pose)
+        self.seed = cfg.seed
+        self.started = time.monotonic()
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._ack = threading.Condition()
+        self._ack_tick = -1
+        self._cmds: queue.SimpleQueue = queue.SimpleQueue()
+        self._resets: queue.SimpleQueue = queue.SimpleQueue()
+        # lease (guarded by _lock)
+        self.holder: str | None = None
+        self._granted_at = 0.0
+        self._tokens: set[str] = set()
+        self._lease_lost = False
+        self.last_seq: int | None = None
+        self.last_sent_wall: float | None = None
+        self.refusals = 0
+        self.refusal_reason = ""
+        self._refused_since_accept = False
+        self.counters = {"ticks": 0, "frames": 0, "commands": 0, "refusals": 0, "resets": 0, "steps": 0,
+                         "lockstep_timeouts": 0}
+        self.timing: dict[str, float] = {}
+        self._truth: TruthPose | None = None
+        self._camera_info: CameraInfo | None = None
+        self._status_bytes = b""
+        self.scene: Scene | None = None
+        self.motion: Motion | None = None
+        self._last_accept_sim = 0.0
+        self._frame_seq = 0
+        self._pose_seq = 0
+        self._ready = threading.Event()
+        self._error: BaseException | None = None
+
+    # -- lifecycle --------------------------------------------------------------------------------
+
+    def start(self) -> None:
+        self.session = open_session(ZenohConfig(connect=self.cfg.connect))
+        k, s = self.keys, self.session
+        drop = zenoh.CongestionControl.DROP
+        self.pub_image = s.declare_publisher(k.camera_image(self.cfg.scene.camera.name), congestion_control=drop)
+        self.pub_info = s.declare_publisher(k.camera_info(self.cfg.scene.camera.name))
+        self.pub_state = s.declare_publisher(k.ee_state, congestion_control=drop)
+        self.pub_truth = s.declare_publisher(k.sim_truth, congestion_control=drop)
+        self.pub_pose = s.declare_publisher(k.object_pose, congestion_control=drop)
+        self.pub_clock = s.declare_publisher(k.clock)
+        self.pub_status = s.declare_publisher(k.status("endpoint"))
+        self._entities = [
+            s.declare_queryable(k.lease_acquire, self._on_acquire),
+            s.declare_queryable(k.lease_release, self._on_release),
+            s.declare_queryable(k.ee_cmd, self._on_cmd),
+            s.declare_queryable(k.sim_reset, self._on_reset),
+            s.declare_queryable(k.sim_truth, self._on_truth_query),
+            s.declare_queryable(k.camera_info(self.cfg.scene.camera.name), self._on_info_query),
+            s.declare_queryable(k.status("endpoint"), self._on_status_query),
+            s.declare_subscriber(k.clock_ack, self._on_ack),
+            s.liveliness().declare_subscriber(k.lease_tokens, self._on_token, history=True),
+        ]
+        self.thread = threading.Thread(target=self._physics_main, name="physics", daemon=True)
+        self.thread.start()
+        if not self._ready.wait(120):
+            raise RuntimeError("physics thread did not start")
+        if self._error is not None:
+            raise self._error
+        self._tokens_alive = [s.liveliness().declare_token(k.alive("endpoint"))]
+        if self.cfg.camera:
+            self._tokens_alive.append(s.liveliness().declare_token(k.alive("camera")))
+
+    def stop(self) -> None:
+        self._stop.set()
+        with self._ack:
+            self._ack.notify_all()
+        if getattr(self, "thread", None) is not None:
+            self.thread.join(10)
+        try:
+            self.session.close()
+        except Exception:  # noqa: BLE001 - closing at shutdown
+            pass
+
+    def wait(self) -> None:
+        while not self._stop.is_set() and self.thread.is_alive():
+            self._stop.wait(0.2)
+
+    # -- Zenoh callbacks (never touch PyBullet) --------------------------------------------------------
+
+    def _on_acquire(self, query: zenoh.Query) -> None:
+        try:
+            req = decode(LeaseRequest, _payload(query))
+        except ProtocolError as exc:
+            query.reply(query.key_expr, LeaseReply(granted=False, reason=f"not valid: {exc}").to_bytes())
+            return
+        with self._lock:
+            if self.holder is None or self.holder == req.client_id:
+                if self.holder != req.client_id:
+                    self.last_seq, self.last_sent_wall = None, None
+                self.holder = req.client_id
+                self._granted_at = time.monotonic()
+                reply = LeaseReply(granted=True, holder=self.holder)
+            else:
+                reply = LeaseReply(granted=False, holder=self.holder, reason=f"held by {self.holder}")
+        query.reply(query.key_expr, reply.to_bytes())
+
+    def _on_release(self, query: zenoh.Query) -> None:
+        try:
+            req = decode(LeaseRequest, _payload(query))
+        except ProtocolError as exc:
+            query.reply(query.key_expr, LeaseReply(granted=False, reason=f"not valid: {exc}").to_bytes())
+            return
+        with self._lock:
+            if self.holder == req.client_id:
+                self.holder = None
+                self._lease_lost = True  # the physics thread stops the pusher
+                reply = LeaseReply(granted=False, holder=None, reason="released")
+            else:
+                reply = LeaseReply(granted=False, holder=self.holder, reason="not the holder")
+        query.reply(query.key_expr, reply.to_bytes())
+
+    def _on_token(self, sample: zenoh.Sample) -> None:
+        client = str(sample.key_expr).rsplit("/", 1)[-1]
+        with self._lock:
+            if sample.kind == zenoh.SampleKind.DELETE:
+                self._tokens.discard(client)
+                if client == self.holder:
+                    self.holder = None
+                    self._lease_lost = True
+            else:
+                self._tokens.add(client)
+
+    def _refuse(self, seq: int, reason: str) -> EeCommandReply:
+        self.refusals += 1
+        self.counters["refusals"] += 1
+        self.refusal_reason = reason
+        self._refused_since_accept = True
+        return EeCommandReply(seq=seq, accepted=False, reason=reason)
+
+    def _on_cmd(self, query: zenoh.Query) -> None:
+        raw = _payload(query)
+        with self._lock:
+            reply = self._check_cmd(raw)
+        query.reply(query.key_expr, reply.to_bytes())
+
+    def _check_cmd(self, raw: bytes) -> EeCommandReply:
+        try:
+            cmd = decode(EeCommand, raw)
+        except ProtocolError as exc:
+            return self._refuse(_seq_of(raw), str(exc))
+        if self.holder is None or cmd.client_id != self.holder:
+            return self._refuse(cmd.seq, "not the holder")
+        if self.last_seq is not None and cmd.seq <= self.last_seq:
+            return self._refuse(cmd.seq, f"seq {cmd.seq} not after {self.last_seq}")
+        if cmd.kind == "path":
+            if not cmd.points:
+                return self._refuse(cmd.seq, "path needs at least one point")
+            ws = self.cfg.scene.workspace
+            for q in cmd.points:
+                why = ws.contains(q[0], q[1])
+                if why:
+                    return self._refuse(cmd.seq, why)
+            if cmd.speed_mps > self.cfg.speed_limit_mps:
+                return self._refuse(cmd.seq, f"speed {cmd.speed_mps:g} above limit {self.cfg.speed_limit_mps:g}")
+            if cmd.speed_mps <= 0:
+                return self._refuse(cmd.seq, "speed must be positive")
+            length = polyline_length(cmd.points)
+            if length > self.cfg.max_path_length_m:
+                return self._refuse(cmd.seq, f"path length {length:.3f} m above limit {self.cfg.max_path_length_m:g}")
+        self.last_seq, self.last_sent_wall = cmd.seq, cmd.sent_wall_s
+        self._refused_since_accept = False
+        self.counters["commands"] += 1
+        self._cmds.put(cmd)
+        return EeCommandReply(seq=cmd.seq, accepted=True)
+
+    def _on_reset(self, query: zenoh.Query) -> None:
+        try:
+            req = decode(SimReset, _payload(query))
+            if req.object is not None and req.spec is not None:
+                raise SpecError("give either object or spec, not both", "object")
+            if req.spec is not None:
+                spec = specs.parse_spec(req.spec)
+            elif req.object is not None:
+                spec = specs.load_builtin(req.object)
+            else:
+                spec = self.spec
+            pose = tuple(req.pose) if req.pose is not None else (0.0, 0.0, 0.0)
+        except (ProtocolError, SpecError) as exc:
+            query.reply(query.key_expr, SimResetReply(ok=False, reason=str(exc)).to_bytes())
+            return
+        self._resets.put((query, spec, pose, req.seed))  # replied by the physics thread
+
+    def _on_truth_query(self, query: zenoh.Query) -> None:
+        t = self._truth
+        if t is not None:
+            query.reply(query.key_expr, t.to_bytes())
+
+    def _on_info_query(self, query: zenoh.Query) -> None:
+        info = self._camera_info
+        if info is not None:
+            query.reply(query.key_expr, info.to_bytes())
+
+    def _on_status_query(self, query: zenoh.Query) -> None:
+        query.reply(query.key_expr, self._status_bytes or self._status().to_bytes())
+
+    def _on_ack(self, sample: zenoh.Sample) -> None:
+        try:
+            ack = decode(ClockAck, sample.payload.to_bytes())
+        except ProtocolError:
+            return
+        with self._ack:
+            if ack.tick > self._ack_tick:
+                self._ack_tick = ack.tick
+                self._ack.notify_all()
+
+    # -- physics thread -------------------------------------------------------------------------------
+
+    def _physics_main(self) -> None:
+        try:
+            self.scene = Scene(self.cfg.scene)
+            self._do_reset(self.spec, self.pose, self.seed)
+            self._ready.set()
+            if self.cfg.mode == "realtime":
+                self._run_realtime()
+            else:
+                self._run_lockstep()
+        except BaseException as exc:  # noqa: BLE001 - reported to the main thread
+            self._error = exc
+            log.exception("physics thread failed")
+            self._ready.set()
+            self._stop.set()
+        finally:
+            if self.scene is not None:
+                self.scene.close()
+
+    def _do_reset(self, spec: specs.ObjectSpec, pose: tuple, seed: int | None) -> None:
+        sc = self.scene
+        home = sc.home()
+        sc.set_tip_target(home)
+        sc._tip_prev = home.copy()
+        sc.load_object(spec, pose)
+        self.motion = Motion(self.cfg.scene.push_height_m, self.cfg.scene.retract_m, home)
+        sc.step()  # puts the pusher at home
+        sc.set_object_pose(pose)
+        self.spec, self.pose = spec, pose
+        if seed is not None:
+            self.seed = seed
+        self.counters["resets"] += 1
+        self._drain_cmds()
+        self._update_truth()
+        self._publish_camera_info()
+
+    def _drain_cmds(self) -> None:
+        while True:
+            try:
+                self._cmds.get_nowait()
+            except queue.Empty:
+                return
+
+    def _process_resets(self) -> bool:
+        did = False
+        while True:
+            try:
+                query, spec, pose, seed = self._resets.get_nowait()
+            except queue.Empty:
+                return did
+            try:
+                self._do_reset(spec, pose, seed)
+                reply = SimResetReply(ok=True, object=spec.name, pose=list(pose))
+            except Exception as exc:  # noqa: BLE001 - a failing reset is reported, not fatal
+                log.exception("reset failed")
+                reply = SimResetReply(ok=False, reason=f"reset failed: {exc}")
+            query.reply(query.key_expr, reply.to_bytes())
+            query.drop()
+            did = True
+
+    def _check_lease(self) -> None:
+        with self._lock:
+            lost = self._lease_lost
+            self._lease_lost = False
+            if (self.holder is not None and self.holder not in self._tokens
+                    and time.monotonic() - self._granted_at > self.cfg.lease_token_grace_s):
+                self.holder = None
+                lost = True
+        if lost:
+            self._drain_cmds()
+            if self.motion.moving:
+                self.motion.stop("lease lost")
+
+    def _apply_cmds(self) -> None:
+        while True:
+            try:
+                cmd: EeCommand = self._cmds.get_nowait()
+            except queue.Empty:
+                return
+            self._last_accept_sim = self.scene.sim_time
+            if cmd.kind == "path":
+                self.motion.path(cmd.points, cmd.speed_mps, cmd.seq)
+            elif cmd.kind == "stop":
+                self.motion.stop("stop command", seq=cmd.seq)
+            else:
+                self.motion.safe(self.cfg.speed_limit_mps, cmd.seq)
+
+    def _physics_step(self) -> None:
+        m, sc = self.motion, self.scene
+        timeout = self.cfg.command_timeout_s
+        if m.moving and timeout > 0 and sc.sim_time - self._last_accept_sim > timeout:
+            m.stop("command timeout")
+        sc.set_tip_target(m.advance(sc.dt))
+        sc.step()
+        self.counters["steps"] += 1
+
+    def _steps_per(self, period_s: float) -> int:
+        return max(1, round(period_s * self.cfg.scene.physics_hz))
+
+    def _run_lockstep(self) -> None:
+        cfg = self.cfg
+        n_steps = self._steps_per(cfg.tick_s)
+        state_every = self._steps_per(1.0 / cfg.state_hz)
+        tick = 0
+        next_status = 0.0
+        while not self._stop.is_set():
+            self._process_resets()
+            self._check_lease()
+            t0 = time.perf_counter()
+            self._publish_frame_outputs()
+            self._publish_state()
+            self.pub_clock.put(Clock(tick=tick, sim_time_s=self.scene.sim_time, tick_s=cfg.tick_s).to_bytes())
+            self.counters["ticks"] += 1
+            reset = self._wait_ack(tick)
+            if self._stop.is_set():
+                break
+            if not reset:
+                self._apply_cmds()
+                for k in range(n_steps):
+                    self._physics_step()
+                    if (k + 1) % state_every == 0 and k + 1 < n_steps:
+                        self._publish_state()
+            self.timing["lockstep_tick_ms"] = (time.perf_counter() - t0) * 1000
+            tick += 1
+            if time.monotonic() >= next_status:
+                next_status = time.monotonic() + STATUS_PERIOD_S
+                self._heartbeat()
+
+    def _wait_ack(self, tick: int) -> bool:
+        """Wait for ClockAck{tick >= n}; return True if a reset happened meanwhile (no physics then)."""
+        deadline = time.monotonic() + self.cfg.lockstep_timeout_s
+        while not self._stop.is_set():
+            with self._ack:
+                if self._ack_tick >= tick:
+                    return False
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    self.counters["lockstep_timeouts"] += 1
+                    return False
+                self._ack.wait(min(WAIT_SLICE_S * 4, left))
+            if self._process_resets():
+                return True
+            self._check_lease()
+        return False
+
+    def _run_realtime(self) -> None:
+        cfg = self.cfg
+        dt = cfg.scene.dt
+        state_every = self._steps_per(1.0 / cfg.state_hz)
+        truth_every = self._steps_per(1.0 / cfg.truth_hz)
+        frame_every = self._steps_per(1.0 / cfg.camera_hz)
+        t0 = time.monotonic()
+        k = 0
+        next_status = 0.0
+        while not self._stop.is_set():
+            if self._process_resets():
+                t0, k = time.monotonic(), 0
+            self._check_lease()
+            self._apply_cmds()
+            self._physics_step()
+            k += 1
+            if k % state_every == 0:
+                self._publish_state()
+            if k % frame_every == 0:
+                self._publish_frame_outputs()
+            elif k % truth_every == 0:
+                self._update_truth(publish=True)
+            if time.monotonic() >= next_status:
+                next_status = time.monotonic() + STATUS_PERIOD_S
+                self._heartbeat()
+            lag = t0 + k * dt - time.monotonic()
+            if lag > 0:
+                time.sleep(lag)
+            elif lag < -0.5:  # far behind (slow machine): do not try to catch up
+                t0, k = time.monotonic(), 0
+
+    # -- publishing (physics thread) ------------------------------------------------------------------
+
+    def _update_truth(self, publish: bool = False) -> TruthPose:
+        st = self.scene.object_state()
+        self._truth = TruthPose(stamp_s=self.scene.sim_time, object=self.spec.name, x=st.x, y=st.y, theta=st.theta)
+        if publish:
+            self.pub_truth.put(self._truth.to_bytes())
+        return self._truth
+
+    def _publish_frame_outputs(self) -> None:
+        truth = self._update_truth(publish=True)
+        now = time.time()
+        if self.cfg.camera:
+            cam = self.cfg.scene.camera
+            t = time.perf_counter()
+            img = self.scene.render(cam)
+            self.timing["render_ms"] = (time.perf_counter() - t) * 1000
+            hdr = ImageHeader(camera=cam.name, seq=self._frame_seq, stamp_s=truth.stamp_s, publish_wall_s=time.time(),
+                              width=cam.width, height=cam.height, encoding=cam.encoding,
+                              step=cam.width * (3 if cam.encoding == "rgb8" else 1))
+            self.pub_image.put(img.tobytes(), attachment=hdr.to_bytes())
+            self._frame_seq += 1
+            self.counters["frames"] += 1
+        if self.cfg.truth_as_pose:
+            self.pub_pose.put(ObjectPose(seq=self._pose_seq, stamp_s=truth.stamp_s, publish_wall_s=now, x=truth.x,
+                                         y=truth.y, theta=truth.theta, tag_id=self.spec.tag.id,
+                                         object=self.spec.name, source="truth").to_bytes())
+            self._pose_seq += 1
+
+    def _publish_state(self) -> None:
+        pos, vel = self.scene.tip_state()
+        m = self.motion
+        with self._lock:
+            status, reason = m.status, m.reason
+            if self._refused_since_accept:
+                if m.moving:
+                    reason = f"refused: {self.refusal_reason}"
+                else:
+                    status, reason = "refused", self.refusal_reason
+            msg = EeState(stamp_s=self.scene.sim_time, position=[float(v) for v in pos],
+                          velocity=[float(v) for v in vel], command_seq=m.command_seq, last_accepted_seq=self.last_seq,
+                          last_accepted_sent_wall_s=self.last_sent_wall, status=status, reason=reason[:1000],
+                          holder=self.holder, refusals=self.refusals)
+        self.pub_state.put(msg.to_bytes())
+
+    def _publish_camera_info(self) -> None:
+        cam = self.cfg.scene.camera
+        m = self.scene.camera_model(cam)
+        self._camera_info = CameraInfo(camera=cam.name, width=cam.width, height=cam.height, fx=m["fx"], fy=m["fy"],
+                                       cx=m["cx"], cy=m["cy"],
+                                       table_from_camera=[float(v) for v in m["table_from_camera"].ravel()])
+        self.pub_info.put(self._camera_info.to_bytes())
+
+    def detail(self) -> dict[str, Any]:
+        sc = self.cfg.scene
+        return {"kind": "sim", "workspace": {"x": list(sc.workspace.x), "y": list(sc.workspace.y)},
+                "push_height_m": sc.push_height_m, "pusher_radius_m": sc.pusher_radius_m,
+                "speed_limit_mps": self.cfg.speed_limit_mps, "mode": self.cfg.mode, "object": self.spec.name,
+                "tag_id": self.spec.tag.id, "retract_m": sc.retract_m, "tick_s": self.cfg.tick_s,
+                "command_timeout_s": self.cfg.command_timeout_s, "camera": self.cfg.camera, "seed": self.seed}
+
+    def _status(self) -> ComponentStatus:
+        return ComponentStatus(component="endpoint", state="running" if self._ready.is_set() else "starting",
+                               version=VERSION, pid=os.getpid(), uptime_s=time.monotonic() - self.started,
+                               counters=dict(self.counters), timing=dict(self.timing), detail=self.detail())
+
+    def _heartbeat(self) -> None:
+        self._status_bytes = self._status().to_bytes()
+        self.pub_status.put(self._status_bytes)
+        if self._camera_info is not None:
+            self.pub_info.put(self._camera_info.to_bytes())
+
+
+def with_overrides(cfg: SimConfig, **kw: Any) -> SimConfig:
+    return replace(cfg, **kw)

@@ -1,0 +1,125 @@
+"""A real stack for service integration tests: in-process router, sim process, service process,
+and a client session with helpers to send goals and wait for results."""
+
+from __future__ import annotations
+
+import json
+import queue
+import time
+import uuid
+from pathlib import Path
+
+from unopush.protocol import GoalResult, Keys, decode
+from unopush.transport.aio import get_blocking
+from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
+
+from tests.support.processes import ManagedProcess, unopush
+
+
+class ServiceStack:
+    def __init__(self, tmp: Path, *, object_name: str = "X", sim_args: tuple[str, ...] = ("--no-camera",
+                 "--truth-as-pose")):
+        self.tmp = tmp
+        self.endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
+        self.keys = Keys(f"uno/t{uuid.uuid4().hex[:6]}")
+        self.object_name = object_name
+        self.sim_args = sim_args
+        self.router = None
+        self.sim: ManagedProcess | None = None
+        self.service: ManagedProcess | None = None
+        self.session = None
+
+    @property
+    def common(self) -> list[str]:
+        return ["--connect", self.endpoint, "--prefix", self.keys.prefix]
+
+    def start_sim(self) -> ManagedProcess:
+        self.sim = unopush("sim", *self.common, "--lockstep", "--object", self.object_name, *self.sim_args,
+                           name="sim").start()
+        return self.sim
+
+    def start_service(self) -> ManagedProcess:
+        self.service = unopush("serve", *self.common, "--lockstep", "--store", str(self.tmp / "models"),
+                               "--runs", str(self.tmp / "runs"), name="service").start()
+        return self.service
+
+    def start(self) -> ServiceStack:
+        self.router = open_router(self.endpoint)
+        self.session = open_session(ZenohConfig(connect=self.endpoint))
+        self.start_sim()
+        self.start_service()
+        self.wait_ready()
+        return self
+
+    def wait_ready(self, timeout_s: float = 30.0) -> dict:
+        """Until the service sees an endpoint and an object pose."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            st = self.status("service")
+            if st and st["detail"].get("peers", {}).get("endpoint") and st["detail"].get("pose"):
+                return st
+            time.sleep(0.3)
+        raise TimeoutError("service never saw the endpoint and a pose")
+
+    def stop(self) -> None:
+        for proc in (self.service, self.sim):
+            if proc is not None:
+                proc.stop()
+        if self.session is not None:
+            self.session.close()
+        if self.router is not None:
+            self.router.close()
+
+    # -- client helpers -----------------------------------------------------------------------
+    def get_json(self, key: str, payload: bytes | None = None, timeout_s: float = 5.0) -> list[dict]:
+        return [json.loads(r) for r in get_blocking(self.session, key, payload, timeout_s)]
+
+    def status(self, component: str) -> dict | None:
+        replies = self.get_json(self.keys.status(component), timeout_s=2.0)
+        return replies[0] if replies else None
+
+    def send(self, goal: dict | bytes) -> dict:
+        payload = goal if isinstance(goal, bytes) else json.dumps(goal).encode()
+        replies = self.get_json(self.keys.goal_send, payload)
+        assert replies, "the service did not answer goal/send"
+        return replies[0]
+
+    def results(self, goal_id: str) -> queue.Queue:
+        q: queue.Queue = queue.Queue()
+        sub = self.session.declare_subscriber(self.keys.goal_result(goal_id),
+                                              lambda s: q.put(decode(GoalResult, s.payload.to_bytes())))
+        q.subscriber = sub  # keep it alive as long as the queue
+        return q
+
+    def wait_result(self, goal_id: str, timeout_s: float) -> GoalResult:
+        payload = json.dumps({"schema": 1, "goal_id": goal_id, "wait": True}).encode()
+        replies = get_blocking(self.session, self.keys.goal_result_query, payload, timeout_s)
+        assert replies, f"no result for {goal_id} within {timeout_s} s"
+        return decode(GoalResult, replies[0])
+
+    def reset(self, object_name: str | None = None, pose=(-0.02, -0.15, 0.0)) -> None:
+        """Put the object (back) where a 0.15 m circle anchored at it lies inside the workspace."""
+        req = {"schema": 1, "object": object_name or self.object_name, "pose": list(pose)}
+        replies = self.get_json(self.keys.sim_reset, json.dumps(req).encode(), timeout_s=10.0)
+        assert replies and replies[0]["ok"], replies
+        time.sleep(0.5)  # a fresh pose of the reset scene reaches the service
+
+    def truth(self) -> dict:
+        replies = self.get_json(self.keys.sim_truth, timeout_s=2.0)
+        assert replies, "sim did not answer sim/truth"
+        return replies[0]
+
+    def ee_state(self) -> dict:
+        q: queue.Queue = queue.Queue()
+        sub = self.session.declare_subscriber(self.keys.ee_state, lambda s: q.put(json.loads(s.payload.to_bytes())))
+        try:
+            return q.get(timeout=5.0)
+        finally:
+            sub.undeclare()
+
+
+def goal(goal_id: str | None = None, **over) -> dict:
+    g = {"schema": 1, "goal_id": goal_id or f"g{uuid.uuid4().hex[:8]}",
+         "reference": {"kind": "circle", "radius_m": 0.15}, "models": {"source": "learn", "pushes": 10}}
+    g.update(over)
+    return g

@@ -1,0 +1,208 @@
+"""The sim endpoint as a real process behind a real router (one shared lockstep process per module)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import time
+
+import cv2
+import numpy as np
+import pytest
+from unopush.protocol import CameraInfo, ComponentStatus, decode
+from unopush_sim import spec as specs
+
+from tests.sim.helpers import SimClient
+from tests.support.processes import BIN
+
+pytestmark = pytest.mark.integration
+
+PATH_ATOL_M = 0.001
+SPEED_RTOL = 0.05
+PIX_ATOL = 1.0
+
+
+@pytest.fixture(scope="module")
+def client(sim_proc, mod_router, mod_keys):
+    c = SimClient(mod_router, mod_keys, client_id="tester")
+    assert c.acquire().granted
+    yield c
+    c.close()
+
+
+def _dist_to_polyline(p, pts):
+    best = math.inf
+    for a, b in zip(pts[:-1], pts[1:], strict=True):
+        a, b = np.asarray(a), np.asarray(b)
+        t = np.clip(np.dot(p - a, b - a) / np.dot(b - a, b - a), 0, 1)
+        best = min(best, float(np.linalg.norm(p - (a + t * (b - a)))))
+    return best
+
+
+def test_status_detail(client, mod_keys):
+    st = decode(ComponentStatus, client.query(mod_keys.status("endpoint")))
+    d = st.detail
+    assert d["kind"] == "sim" and d["mode"] == "lockstep" and d["object"] == "X"
+    assert d["workspace"]["x"][0] < d["workspace"]["x"][1]
+    assert d["push_height_m"] > 0 and d["pusher_radius_m"] > 0 and d["speed_limit_mps"] == 0.1
+
+
+def test_path_is_followed_within_1mm_at_speed(client):
+    assert client.reset(object="X", pose=[0.12, 0.2, 0.0]).ok
+    pts = [[-0.15, -0.1], [-0.05, -0.1], [-0.05, 0.0], [-0.12, 0.05]]
+    speed = 0.08
+    rep = client.command("path", pts, speed=speed)
+    assert rep.accepted, rep.reason
+    seq = rep.seq
+    client.clear()
+    done = client.wait_state(lambda s: s.command_seq == seq and s.status == "done", 60)
+    assert np.linalg.norm(np.array(done.position[:2]) - pts[-1]) < PATH_ATOL_M
+    with client.lock:
+        states = [s for s in client.states if s.command_seq == seq]
+    on_path = [s for s in states if abs(s.position[2] - 0.02) < 1e-4]
+    assert len(on_path) > 50
+    errs = [_dist_to_polyline(np.array(s.position[:2]), pts) for s in on_path]
+    assert max(errs) < PATH_ATOL_M, max(errs)
+    speeds = [np.linalg.norm(s.velocity[:2]) for s in on_path[len(on_path) // 4: len(on_path) // 2]]
+    assert np.median(speeds) == pytest.approx(speed, rel=SPEED_RTOL)
+    assert done.last_accepted_seq == seq and done.holder == "tester"
+
+
+def _push(client, name):
+    spec = specs.load_builtin(name)
+    half = max(p.offset_m[0] + p.size_m[0] / 2 for p in spec.parts)
+    assert client.reset(object=name, pose=[0.0, 0.0, 0.0]).ok
+    t0 = client.truth()
+    start = -(half + 0.03)
+    rep = client.command("path", [[start, 0.005], [start + 0.1, 0.005]], speed=0.1)
+    assert rep.accepted, rep.reason
+    client.wait_state(lambda s: s.command_seq == rep.seq and s.status == "done", 60)
+    time.sleep(0.3)
+    return t0, client.truth()
+
+
+@pytest.mark.parametrize("name", specs.builtin_names())
+def test_push_moves_each_builtin_object_and_truth_follows(client, name):
+    t0, t1 = _push(client, name)
+    assert t1.object == name
+    assert t1.x - t0.x > 0.03, (t0, t1)
+    assert t1.stamp_s > t0.stamp_s
+    with client.lock:
+        xs = [t.x for t in client.truths if t.object == name]
+    assert xs and max(xs) - min(xs) > 0.03
+
+
+def test_refusals_move_nothing(client, mod_router, mod_keys):
+    assert client.reset(object="X", pose=[0.1, 0.0, 0.0]).ok
+    client.command("stop")
+    time.sleep(0.2)
+    before = client.latest_state()
+    n0 = before.refusals
+    cases = [
+        (client.command("path", [[0.5, 0.0]]), "outside workspace on x"),
+        (client.command("path", [[0.0, 0.9]]), "outside workspace on y"),
+        (client.command("path", [[0.0, 0.0]], speed=0.5), "speed 0.5 above limit 0.1"),
+        (client.raw_command(b"{not json"), "not valid JSON"),
+        (client.raw_command(b'{"schema": 1, "seq": 99, "client_id": "tester", "kind": "path", "bogus": 1}'),
+         "bogus"),
+        (client.command("path", [[0.0, 0.0]], client_id="intruder"), "not the holder"),
+        (client.command("path", [[0.0, 0.0]], seq=1), "not after"),
+    ]
+    for rep, why in cases:
+        assert not rep.accepted
+        assert why in rep.reason, rep.reason
+    st = client.wait_state(lambda s: s.refusals >= n0 + len(cases))
+    assert st.status == "refused"
+    assert np.linalg.norm(np.array(st.position) - before.position) < 1e-6
+    other = SimClient(mod_router, mod_keys, client_id="other")
+    try:
+        rep = other.acquire()
+        assert not rep.granted and rep.reason == "held by tester"
+    finally:
+        other.close()
+
+
+def test_camera_frames_tag_and_camera_info(client, mod_keys):
+    assert client.reset(object="D", pose=[0.02, 0.03, 0.5]).ok
+    info = decode(CameraInfo, client.query(mod_keys.camera_info("top")))
+    client.record_frames()
+    truth = client.truth()
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline:
+        with client.lock:
+            frames = list(client.frames)
+        if frames:
+            break
+        time.sleep(0.05)
+    hdr, pix = frames[-1]
+    assert (hdr.width, hdr.height, hdr.encoding) == (640, 480, "mono8") == (info.width, info.height, "mono8")
+    img = np.frombuffer(pix, np.uint8).reshape(hdr.height, hdr.width)
+    det = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11),
+                                  cv2.aruco.DetectorParameters())
+    corners, ids, _ = det.detectMarkers(img)
+    assert list(ids.ravel()) == [4]
+    centre = corners[0][0].mean(axis=0)
+    # aruco's corner 0 is the AprilTag's (+h, +h): the object's +x, -y corner
+    d = corners[0][0][0] - corners[0][0][1]  # from (-h,+h) to (+h,+h): along the tag x axis
+    k = np.array([[info.fx, 0, info.cx], [0, info.fy, info.cy], [0, 0, 1]])
+    cam_from_table = np.linalg.inv(np.array(info.table_from_camera).reshape(4, 4))
+    z = specs.load_builtin("D").tag_height_m
+    pc = cam_from_table @ np.array([truth.x, truth.y, z, 1.0])
+    uv = (k @ pc[:3])[:2] / pc[2]
+    assert np.linalg.norm(centre - uv) < PIX_ATOL
+    ahead = cam_from_table @ np.array([truth.x + 0.01 * math.cos(truth.theta),
+                                       truth.y + 0.01 * math.sin(truth.theta), z, 1.0])
+    uv2 = (k @ ahead[:3])[:2] / ahead[2]
+    assert np.dot(uv2 - uv, d) > 0
+
+
+def test_same_seed_gives_identical_truth(client):
+    runs = []
+    for _ in range(2):
+        assert client.reset(object="B", pose=[0.0, 0.0, 0.3], seed=7).ok
+        client.clear()
+        rep = client.command("path", [[-0.16, -0.05], [-0.02, 0.0]], speed=0.1)
+        assert rep.accepted
+        client.wait_state(lambda s, q=rep.seq: s.command_seq == q and s.status == "done", 60)
+        time.sleep(0.3)
+        with client.lock:
+            t0 = client.truths[0].stamp_s
+            runs.append([(round(t.stamp_s - t0, 6), t.x, t.y, t.theta) for t in client.truths[:30]])
+    assert runs[0] == runs[1]
+
+
+def test_invalid_spec_via_reset_and_cli(client, mod_router, mod_keys, tmp_path):
+    bad = json.loads(json.dumps(specs.builtin_spec_data("X")))
+    bad["parts"].append({"kind": "box", "size_m": [0.1, 0.1], "offset_m": [0, 0, 0.05]})
+    before = client.truth()
+    rep = client.reset(spec=bad)
+    assert not rep.ok and rep.reason.startswith("parts[1].size_m:")
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(bad))
+    common = ["--connect", mod_router, "--prefix", mod_keys.prefix]
+    out = subprocess.run([str(BIN / "unopush"), "sim", "reset", "--object", str(f), *common],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 1 and "parts[1].size_m" in out.stdout
+    after = client.truth()
+    assert (after.object, after.x, after.y) == (before.object, before.x, before.y)
+    out = subprocess.run([str(BIN / "unopush"), "sim", "truth", "--json", *common], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0 and json.loads(out.stdout)["object"] == before.object
+    out = subprocess.run([str(BIN / "unopush"), "sim", "truth", "--connect", mod_router, "--prefix", "uno/nobody"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 3
+
+
+def test_lost_token_stops_and_frees_the_lease(sim_proc, client, mod_router, mod_keys):
+    client.release()
+    c2 = SimClient(mod_router, mod_keys, client_id="mortal")
+    assert c2.acquire().granted
+    assert client.reset(object="X", pose=[0.1, 0.2, 0.0]).ok
+    rep = c2.command("path", [[-0.2, -0.25], [0.15, -0.25]], speed=0.05)
+    assert rep.accepted
+    client.wait_state(lambda s: s.status == "moving" and s.command_seq == rep.seq)
+    c2.close()  # the token disappears
+    st = client.wait_state(lambda s: s.status == "stopped" and s.holder is None)
+    assert "lease lost" in st.reason
+    assert client.acquire().granted

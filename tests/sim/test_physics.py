@@ -1,0 +1,114 @@
+"""Physics and rendering without Zenoh: isotropic friction, the limiter, the tag and the intrinsics."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+from unopush_sim import spec as specs
+from unopush_sim.config import SceneConfig
+from unopush_sim.friction import friction_wrench
+from unopush_sim.physics_check import body_frame_push
+from unopush_sim.scene import Scene, apriltag_image
+
+POS_ATOL_M = 1e-4      # 0.1 mm
+ANG_ATOL_RAD = math.radians(0.1)
+PIX_ATOL = 1.0
+WORLD_YAWS_DEG = range(0, 91, 15)
+
+
+@pytest.mark.parametrize("name", specs.builtin_names())
+def test_body_frame_push_is_invariant_to_world_yaw(name):
+    spec = specs.load_builtin(name)
+    runs = np.array([body_frame_push(spec, math.radians(y)) for y in WORLD_YAWS_DEG])
+    assert runs[0, 0] > 0.03, "the push must move the object"
+    assert np.ptp(runs[:, 0]) < POS_ATOL_M and np.ptp(runs[:, 1]) < POS_ATOL_M
+    assert np.ptp(runs[:, 2]) < ANG_ATOL_RAD
+
+
+def test_friction_limiter_never_reverses_the_twist():
+    xy = np.array([[0.05, 0.0], [-0.05, 0.0], [0.0, 0.05], [0.0, -0.05]])
+    w = np.full(4, 0.25)
+    for v, om in [((1e-4, 0.0), 0.0), ((0.0, 0.0), 1e-3), ((0.3, 0.1), 0.5)]:
+        fw = friction_wrench(points_xy=xy, weights=w, mu=np.full(4, 0.5), com_xy=np.zeros(2),
+                             v_com_xy=np.array(v), omega_z=om, mass=0.5, izz=1e-3, dt=1 / 240, v_reg=1e-3)
+        v_after = np.array(v) + fw.force_xy / 0.5 / 240
+        om_after = om + fw.torque_z / 1e-3 / 240
+        assert np.dot(v_after, v) >= -1e-15
+        assert om_after * om >= -1e-15
+        assert np.linalg.norm(fw.force_xy) <= 0.5 * 0.5 * 9.81 + 1e-9
+
+
+def test_apriltag_image_is_the_aruco_marker_rotated():
+    d = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
+    marker = cv2.aruco.generateImageMarker(d, 3, 8 * 16, borderBits=1)
+    img = apriltag_image(3)
+    assert img.shape == (160, 160)
+    np.testing.assert_array_equal(img[16:-16, 16:-16], np.rot90(marker, 2))
+    assert (img[:16] == 255).all()
+
+
+@pytest.fixture(scope="module")
+def scene():
+    sc = Scene(SceneConfig())
+    yield sc
+    sc.close()
+
+
+def _project(model, xyz):
+    k = np.array([[model["fx"], 0, model["cx"]], [0, model["fy"], model["cy"]], [0, 0, 1]])
+    pc = np.linalg.inv(model["table_from_camera"]) @ np.array([*xyz, 1.0])
+    uv = k @ pc[:3]
+    return uv[:2] / uv[2]
+
+
+def test_intrinsics_project_a_known_point_onto_the_render(scene):
+    """Centroids of small black squares on the table against their projection (bias < 0.15 px)."""
+    import pybullet as p
+    cam = SceneConfig().camera
+    model = scene.camera_model(cam)
+    rng = np.random.default_rng(1)
+    diffs = []
+    for x, y in rng.uniform(-0.25, 0.25, (16, 2)):
+        if math.hypot(x + 0.22, y) < 0.08:  # the pusher stands at home
+            continue
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[0.02, 0.02, 0.0005], rgbaColor=[0, 0, 0, 1],
+                                  physicsClientId=scene.cid)
+        body = p.createMultiBody(0, -1, vis, [x, y, 0.0005], physicsClientId=scene.cid)
+        img = scene.render(cam)
+        p.removeBody(body, physicsClientId=scene.cid)
+        uv = _project(model, (x, y, 0.001))
+        u0, v0 = int(uv[0]), int(uv[1])
+        win = img[v0 - 30:v0 + 30, u0 - 30:u0 + 30]
+        vs, us = np.nonzero(win < 40)
+        diffs.append((us.mean() + u0 - 30 - uv[0], vs.mean() + v0 - 30 - uv[1]))
+    bias = np.abs(np.mean(diffs, axis=0))
+    assert (bias < 0.15).all(), bias
+
+
+@pytest.mark.parametrize("name", specs.builtin_names())
+def test_rendered_tag_is_a_true_apriltag_where_the_truth_says(scene, name):
+    spec = specs.load_builtin(name)
+    pose = (0.03, -0.04, 0.4)
+    scene.load_object(spec, pose)
+    cam = SceneConfig().camera
+    img = scene.render(cam)
+    det = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11),
+                                  cv2.aruco.DetectorParameters())
+    corners, ids, _ = det.detectMarkers(img)
+    assert ids is not None and list(ids.ravel()) == [spec.tag.id]
+    c = corners[0][0]
+    assert np.linalg.norm(c[0] - c[2]) / math.sqrt(2) >= 35, "tag must be at least 35 px across"
+    model = scene.camera_model(cam)
+    st = scene.object_state()
+    z = spec.tag_height_m
+    rot = np.array([[math.cos(st.theta), -math.sin(st.theta)], [math.sin(st.theta), math.cos(st.theta)]])
+    h = spec.tag.size_m / 2
+    # cv2.aruco's corners 0..3 are (+h,+h), (-h,+h), (-h,-h), (+h,-h) of the AprilTag frame
+    # (x along the object x axis, y along the object's -y axis, z into the object)
+    for corner, (a, b) in zip(c, [(h, h), (-h, h), (-h, -h), (h, -h)], strict=True):
+        xy = np.array([st.x, st.y]) + rot @ np.array([a, -b])
+        assert np.linalg.norm(corner - _project(model, (*xy, z))) < 2 * PIX_ATOL
+    assert np.linalg.norm(c.mean(axis=0) - _project(model, (st.x, st.y, z))) < PIX_ATOL
