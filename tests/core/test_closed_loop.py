@@ -1,55 +1,42 @@
-"""Full loop on the SYNTHETIC push world: Explorer (10 pushes) then Tracker on a 0.15 m circle."""
+"""Full loop on the SYNTHETIC push world: Explorer (10 pushes on X) then Tracker on a 0.15 m circle,
+with the DEFAULT execution settings (see docs/algorithm.md, "Closed-loop study")."""
 
 import numpy as np
-from unopush.core.execution import ExecutionConfig
-from unopush.core.gp import PushModels
+import pytest
+from unopush.bench.study import explore, track
 from unopush.core.mpc import MPCConfig
-from unopush.core.session import Explorer, TickInput, Tracker
-from unopush.core.synthetic import BOX_B, CYLINDER_X, SyntheticPushWorld
-from unopush.core.trajectories import anchor_at, circle, tracking_errors
+from unopush.core.synthetic import CYLINDER_X
 
-#: Bound on the circle MAE in the synthetic world (m); measured about 1 mm (seed 0).
-MAE_BOUND_M = 0.004
-FAST_TRAVEL = ExecutionConfig(travel_speed_mps=0.2)  # quicker repositioning keeps the test short
-
-
-def explore(obj, seed):
-    rng = np.random.default_rng(seed)
-    w = SyntheticPushWorld(obj, rng=np.random.default_rng(seed + 100))
-    e = Explorer(10, FAST_TRAVEL, rng)
-    pose, pusher = w.pose, w.pusher
-    for _ in range(5000):
-        out = e.tick(TickInput(pose, pusher))
-        if out.done or out.phase == "failed":
-            break
-        pose, pusher = w.step(out.path, out.speed_mps, 0.05)
-    assert out.done and len(e.dataset) == 10
-    return PushModels().fit(e.dataset, rng=rng)
+#: Bound on the circle MAE of the default MPC on X with online update (m); measured 0.55-1.16 mm
+#: over seeds 0-2 (`unopush study synthetic --objects X --settings 2`).
+MAE_BOUND_M = 0.002
+#: Greedy (Q = 0) bound (m); measured about 1 mm.
+GREEDY_MAE_BOUND_M = 0.004
+#: Tick bound for the circle (0.94 m): measured 915-990 ticks with the default MPC.
+TICK_BOUND = 2000
+SEEDS = (0, 1, 2)
 
 
-def track(models, obj, online, seed, mpc):
-    w = SyntheticPushWorld(obj, rng=np.random.default_rng(seed + 200))
-    ref = anchor_at(circle(0.15), w.pose)
-    tr = Tracker(models.copy(), ref, mpc, FAST_TRAVEL, online, np.random.default_rng(seed))
-    pose, pusher = w.pose, w.pusher
-    while True:
-        out = tr.tick(TickInput(pose, pusher))
-        if out.phase in ("done", "failed"):
-            break
-        pose, pusher = w.step(out.path, out.speed_mps, 0.05)
-    mae, _ = tracking_errors(np.array(tr.path)[:, :2], ref)
-    return out, mae
+@pytest.fixture(scope="module")
+def learned():
+    return {s: explore(CYLINDER_X, 10, s) for s in SEEDS}
 
 
-def test_learn_then_track_circle():
-    models = explore(CYLINDER_X, 0)
-    out, mae = track(models, CYLINDER_X, True, 0, MPCConfig(samples=0))
-    assert out.phase == "done", out.failure
-    assert mae < MAE_BOUND_M
+def test_greedy_tracks_circle(learned):
+    rec = track(learned[0], CYLINDER_X, True, 0, MPCConfig(samples=0), max_ticks=6000)
+    assert rec["mae_mm"] * 1e-3 < GREEDY_MAE_BOUND_M, rec
 
 
-def test_online_update_beats_no_update_after_transfer():
-    models = explore(CYLINDER_X, 0)
-    _, mae_on = track(models, BOX_B, True, 0, MPCConfig(samples=0))
-    _, mae_off = track(models, BOX_B, False, 0, MPCConfig(samples=0))
-    assert mae_on < mae_off
+def test_default_mpc_completes_circle(learned):
+    rec = track(learned[0], CYLINDER_X, True, 0, MPCConfig())
+    assert rec["completed"], rec
+    assert rec["mae_mm"] * 1e-3 < MAE_BOUND_M, rec
+    assert rec["ticks"] < TICK_BOUND, rec
+
+
+def test_online_update_beats_no_update_after_transfer(learned):
+    """Setting #2 (update) vs #1 (no update) of models learned on X and used on a copy of X run
+    with different noise: mean MAE over three seeds, margin 0.5 mm (measured about 0.9 vs 3 mm)."""
+    on = [track(learned[s], CYLINDER_X, True, s, MPCConfig())["mae_mm"] for s in SEEDS]
+    off = [track(learned[s], CYLINDER_X, False, s, MPCConfig())["mae_mm"] for s in SEEDS]
+    assert np.mean(on) < np.mean(off) - 0.5, (on, off)

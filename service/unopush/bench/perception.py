@@ -1,4 +1,4 @@
-"""`unopush bench perception [--json] [--frames N] [--rate HZ] [-- SIDECAR ARGS]`: frame-to-pose latency of uno-perception.
+"""`unopush bench perception --json`: detection time, and frame-publish → pose-arrival latency through a router."""
 
 Starts a Zenoh router in this process, the C++ sidecar ``build/perception_cpp/uno-perception`` as a
 child, publishes synthetic 640x480 mono8 frames of an AprilTag (tag36h11, rendered with cv2 under a
@@ -179,8 +179,8 @@ def main(argv: list[str]) -> int:
 
         pose_sub = session.declare_subscriber(keys.object_pose, on_pose)
         proc = subprocess.Popen([str(BINARY), "--connect", endpoint, "--prefix", keys.prefix, "--camera", "top",
-                                 "--tags", str(tags), *extra], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                start_new_session=True)
+                                 "--tags", str(tags), *extra], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True, start_new_session=True)
         deadline = time.monotonic() + 30
         assert proc.stdout is not None
         while True:

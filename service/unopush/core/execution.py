@@ -48,17 +48,18 @@ class ExecutionConfig:
     virtual_radius_m: float = VIRTUAL_RADIUS_M
     push_distance_m: float = 0.005
     speed_mps: float = 0.05  # pushing speed
-    travel_speed_mps: float = 0.05  # repositioning speed
+    travel_speed_mps: float = 0.1  # repositioning speed (no contact; the endpoint's limit)
     tick_s: float = 0.05  # 20 Hz
     onset_translation_m: float = 0.0003
     onset_rotation_rad: float = 0.003
     max_approach_m: float = 0.12  # travel along the push line without motion before giving up
     sigma: float = 0.3  # Alg. 5 threshold on ||u_prev - u|| (rad)
-    max_hop_m: float = 0.01  # smoothen only if P' is this close to the pusher
+    max_hop_m: float = 0.02  # smoothen only if P' is this close to the pusher
     lead_m: float = 0.0005  # extra path beyond one tick of travel
     arrive_tol_m: float = 0.001  # "at P"
     done_tol_m: float = 0.0003  # push length tolerance
     arc_step_rad: float = 0.05  # spacing of the points of a reposition arc
+    clearance_m: float = 0.03  # reposition radius = min(R, largest contact radius seen + this)
 
 
 @dataclass
@@ -104,6 +105,31 @@ class PushExecutor:
         self.cfg = cfg or ExecutionConfig()
         self.phase = "done"
         self.u: np.ndarray | None = None
+        self.contact_radius_max = 0.0  # largest pusher-centre distance at motion onset seen (m)
+
+    def clear_radius(self) -> float:
+        """Radius (m) of the circle the pusher travels on when repositioning: the virtual circle R,
+        or less once contacts were seen (largest contact radius + ``clearance_m``)."""
+        c = self.cfg
+        if self.contact_radius_max <= 0.0:
+            return c.virtual_radius_m
+        return min(c.virtual_radius_m, self.contact_radius_max + c.clearance_m)
+
+    def _line_start(self) -> np.ndarray:
+        """Body-frame start of a normal execution: the point of the push line through P at radius
+        ``clear_radius()`` (P itself when that is R)."""
+        R = self.cfg.virtual_radius_m
+        P = start_point(self.u, R)
+        rc = self.clear_radius()
+        if rc >= R:
+            return P
+        d = push_direction(self.u)
+        # |P + s d| = rc, smallest s >= 0: s^2 + 2 s (P.d) + R^2 - rc^2 = 0
+        b = float(P @ d)
+        disc = b * b - (R * R - rc * rc)
+        if disc < 0:
+            return P
+        return P + d * (-b - math.sqrt(disc))
 
     @property
     def busy(self) -> bool:
@@ -147,18 +173,23 @@ class PushExecutor:
                           relative_xyt(self.pose_before, pose), touched, self.smoothed)
         return ExecStep(pusher[None].copy(), 0.0, "done", out)
 
-    def _reposition_route(self, pose: np.ndarray, pusher: np.ndarray) -> list[np.ndarray]:
+    def _reposition_route(self, pose: np.ndarray, pusher: np.ndarray, goal_body: np.ndarray) -> list[np.ndarray]:
         c = self.cfg
-        R = c.virtual_radius_m
+        R = self.clear_radius()
         b = table_to_body_point(pose, pusher)
         phi = math.atan2(b[1], b[0])
+        rb = math.hypot(*b)
         pts = []
-        if abs(math.hypot(*b) - R) > c.arrive_tol_m:
-            pts.append(np.array([R * math.cos(phi), R * math.sin(phi)]))  # radially onto the circle
-        dphi = float(wrap_angle(self.u[0] - phi))
+        if rb < R - c.arrive_tol_m:
+            pts.append(np.array([R * math.cos(phi), R * math.sin(phi)]))  # radially out to the circle
+        else:
+            R = rb  # already outside: keep the current radius
+        goal_phi = math.atan2(goal_body[1], goal_body[0])
+        dphi = float(wrap_angle(goal_phi - phi))
         n = int(abs(dphi) // c.arc_step_rad) + 1
         for a in phi + dphi * np.arange(1, n + 1) / n:  # along the circle, the shorter way
             pts.append(np.array([R * math.cos(a), R * math.sin(a)]))
+        pts.append(goal_body)
         return [body_to_table_point(pose, p) for p in pts]
 
     def tick(self, object_pose_xyt, pusher_xy) -> ExecStep:
@@ -169,15 +200,17 @@ class PushExecutor:
         if self.phase == "done":
             return ExecStep(pusher[None].copy(), 0.0, "done", None)
         if self.phase == "reposition":
-            P = body_to_table_point(pose, start_point(self.u, c.virtual_radius_m))
+            goal = self._line_start()
+            P = body_to_table_point(pose, goal)
             if np.hypot(*(P - pusher)) > c.arrive_tol_m:
-                route = self._reposition_route(pose, pusher)
+                route = self._reposition_route(pose, pusher, goal)
                 path = _trim(pusher, route, c.travel_speed_mps * c.tick_s + c.lead_m)
                 return ExecStep(path, c.travel_speed_mps, "reposition")
             self._begin_line(pose, P)
         s = float(np.dot(pusher - self.line_start, self.line_dir))
         if self.phase == "approach" and self._moved(pose):
             self.phase = "push"
+            self.contact_radius_max = max(self.contact_radius_max, float(np.hypot(*(pusher - pose[:2]))))
         if self.phase == "approach":
             self.last_unmoved_s = max(s, self.last_unmoved_s)
             if s >= c.max_approach_m - c.done_tol_m:

@@ -226,6 +226,7 @@ class PushModels:
             seed = int(rng.integers(2**31 - 1)) if rng is not None else 0
             self._fwd.optimise(self.control_features(U), self.motion_features(G), seed)
             self._inv.optimise(self.motion_features(G), Uc, seed)
+            self._cache_step()
         else:
             self._refit(U, G, Uc)
         self._fitted = True
@@ -242,9 +243,13 @@ class PushModels:
     @property
     def typical_step_m(self) -> float:
         """Median translation of the data set's motions (m): the scale Gamma^-1 knows about."""
-        return float(np.median(np.hypot(self._dataset.motions[:, 0], self._dataset.motions[:, 1])))
+        return self._typical_step
+
+    def _cache_step(self) -> None:
+        self._typical_step = float(np.median(np.hypot(self._dataset.motions[:, 0], self._dataset.motions[:, 1])))
 
     def _refit(self, U, G, Uc) -> None:
+        self._cache_step()
         self._fwd.refit(self.control_features(U), self.motion_features(G))
         self._inv.refit(self.motion_features(G), Uc)
 

@@ -21,7 +21,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from unopush.core.controls import control_distance
-from unopush.core.se2 import ANGLE_WEIGHT, nearest_waypoint, relative_xyt, wrap_angle
+from unopush.core.se2 import nearest_waypoint, relative_xyt, wrap_angle
 
 
 @runtime_checkable
@@ -50,13 +50,20 @@ class MPCConfig:
     (direction kept): a GP extrapolating beyond the motions it saw regresses to its mean control.
     switch_cost_m: cost (m) added to rollouts whose first control fails the smoothening test
     ``||u_prev - u|| < sigma`` (it forces a slow reposition around the object); deviation.
+    include_previous: rollout 1's first control is u_prev (keep pushing the same way).
+    lookahead: desired motion aims at Y_{j*+lookahead} (paper: 1; 2 damps the zig-zag).
+    max_change: perturbed first controls are limited to this distance (rad) from u_prev (< sigma,
+    so they can be smoothened); 0 disables. later_perturb_scale: g_xi scale on steps k >= 1
+    (0: each rollout is one first-control candidate scored by its greedy continuation).
+    target_heading: feed the reference's heading change into the desired motion (paper) or 0.
+    See docs/algorithm.md for the measured effect of every deviation.
     """
 
     horizon: int = 20
     samples: int = 50
-    perturb_xy_m: float = 0.002
-    perturb_theta_rad: float = 0.05
-    angle_weight: float = ANGLE_WEIGHT
+    perturb_xy_m: float = 0.001
+    perturb_theta_rad: float = 0.02
+    angle_weight: float = 0.0
     window: int = 30
     rollout_window: int = 8
     cost: str = "progress"
@@ -66,6 +73,11 @@ class MPCConfig:
     clamp_desired: bool = True
     switch_cost_m: float = 0.02
     sigma: float = 0.3
+    include_previous: bool = True
+    lookahead: int = 2
+    max_change: float = 0.25
+    later_perturb_scale: float = 0.0
+    target_heading: bool = False
 
 
 @dataclass
@@ -116,6 +128,17 @@ def prepare_reference(reference) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
             _cumlen(ref))
 
 
+def _limit_change(U: np.ndarray, u_prev: np.ndarray, rho: float) -> None:
+    """Move rows of ``U`` (n, 2) farther than ``rho`` from ``u_prev`` (alpha wrapped) onto that
+    distance, in place (so their execution can be smoothened)."""
+    da = wrap_angle(U[:, 0] - u_prev[0])
+    db = U[:, 1] - u_prev[1]
+    n = np.hypot(da, db)
+    f = np.minimum(1.0, rho / np.maximum(n, 1e-12))
+    U[:, 0] = u_prev[0] + da * f
+    U[:, 1] = u_prev[1] + db * f
+
+
 def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, cfg: MPCConfig,
                 rng: np.random.Generator, prepared=None, u_prev=None) -> MPCResult:
     """Alg. 4: choose the first control of the best of Q sampled rollouts of length L.
@@ -139,6 +162,8 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
     xi = rng.normal(size=(L, Q, 3)) * np.array([cfg.perturb_xy_m, cfg.perturb_xy_m, cfg.perturb_theta_rad])
     if cfg.include_greedy:
         xi[:, 0] = 0.0
+    if cfg.later_perturb_scale != 1.0:
+        xi[1:] *= cfg.later_perturb_scale
     cxi, sxi = np.cos(xi[..., 2]), np.sin(xi[..., 2])
     theta0 = rt[j0] + float(wrap_angle(pose[2] - rt[j0]))  # heading on the reference's branch
     x = np.full(Q, pose[0])
@@ -152,6 +177,9 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
     last = M - 1
     G = np.empty((Q, 3))
     u0 = None
+    keep_prev = bool(cfg.include_previous and u_prev is not None and Q > 1)
+    clip = bool(u_prev is not None and cfg.max_change > 0)
+    up = None if u_prev is None else np.asarray(u_prev, dtype=float)
     for k in range(L + 1):
         if k > 0:
             # nearest waypoint in a short window ahead of each rollout's own index (monotonic)
@@ -165,7 +193,7 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
             cost += d[rows, jj]  # min_j Delta(Y_j, X_k), k = 1..L
             if k == L:
                 break
-        tg = np.minimum(idx + 1, last)
+        tg = np.minimum(idx + cfg.lookahead, last)
         # desired body-frame motion g = X^-1 Y_{j*+1}, then g . g_xi
         c, sn = np.cos(t), np.sin(t)
         dx, dy = rx[tg] - x, ry[tg] - y
@@ -174,9 +202,13 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
         xk, yk = xi[k, :, 0], xi[k, :, 1]
         G[:, 0] = gx + cg * xk - sg * yk
         G[:, 1] = gy + sg * xk + cg * yk
-        G[:, 2] = gt + xi[k, :, 2]
+        G[:, 2] = (gt if cfg.target_heading else 0.0) + xi[k, :, 2]
         U = model.inverse(clamp_motions(G, model, cfg))
         if k == 0:
+            if clip:
+                _limit_change(U[1:] if cfg.include_greedy else U, up, cfg.max_change)
+            if keep_prev:
+                U[1] = up
             u0 = U
         g = model.forward(U)
         # X_{k+1} = X_k . Gamma(u)

@@ -1,0 +1,154 @@
+"""`unopush study synthetic [--json] [--objects X,B] [--settings 1,2,3,4] [--Q 50] [--L 20]
+[--seeds 0,1,2] [--N 10] [--max-ticks 6000]`: closed-loop precision study on the SYNTHETIC push world.
+
+For every object, setting, Q, L and seed: explore N random pushes (Alg. 2) on the learning object,
+then track the circle r = 0.15 m (4 mm waypoints) anchored at the target object's start pose with
+the default execution and MPC settings (only Q and L changed). The paper's settings:
+
+* #1 models learned on X, transferred to the target, no online update;
+* #2 learned on X, transferred, with online update;
+* #3 learned on the target, no update;  #4 learned on the target, with update.
+
+(On X itself #1 = #3 and #2 = #4 up to the random streams.) Every run reports whether it completed,
+the failure reason, MAE / max error (mm) of the whole path against the reference, ticks and pushes.
+``--Q`` and ``--L`` accept comma lists. The last stdout line is one JSON object
+``{"study": "synthetic", "runs": [...], "summary": {...}}`` whose summary holds, per (object,
+setting, Q, L), the completion rate and the medians of MAE, ticks and pushes.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from unopush.core.execution import ExecutionConfig
+from unopush.core.gp import PushModels
+from unopush.core.mpc import MPCConfig
+from unopush.core.session import Explorer, TickInput, Tracker, TrackerConfig
+from unopush.core.synthetic import BOX_B, CYLINDER_X, SyntheticObject, SyntheticPushWorld
+from unopush.core.trajectories import anchor_at, circle, tracking_errors
+
+OBJECTS: dict[str, SyntheticObject] = {"X": CYLINDER_X, "B": BOX_B}
+#: setting -> (learn on the target?, online update?)
+SETTINGS: dict[int, tuple[bool, bool]] = {1: (False, False), 2: (False, True), 3: (True, False), 4: (True, True)}
+TICK_S = 0.05
+
+
+def explore(obj: SyntheticObject, n: int, seed: int, exec_cfg: ExecutionConfig | None = None) -> PushModels:
+    """Alg. 2 on the synthetic world: ``n`` random pushes, then fit both GPs."""
+    rng = np.random.default_rng(seed)
+    world = SyntheticPushWorld(obj, rng=np.random.default_rng(seed + 100))
+    ex = Explorer(n, exec_cfg, rng)
+    pose, pusher = world.pose, world.pusher
+    for _ in range(20000):
+        out = ex.tick(TickInput(pose, pusher))
+        if out.done or out.phase == "failed":
+            break
+        pose, pusher = world.step(out.path, out.speed_mps, TICK_S)
+    if not out.done:
+        raise RuntimeError(f"exploration on {obj.name} failed: {out.failure}")
+    return PushModels(metadata={"object": obj.name}).fit(ex.dataset, rng=rng)
+
+
+def track(models: PushModels, obj: SyntheticObject, online: bool, seed: int, mpc: MPCConfig,
+          exec_cfg: ExecutionConfig | None = None, max_ticks: int = 6000, radius: float = 0.15) -> dict:
+    """Track the circle with a copy of ``models``; returns the run's record (errors in mm)."""
+    world = SyntheticPushWorld(obj, rng=np.random.default_rng(seed + 200))
+    ref = anchor_at(circle(radius), world.pose)
+    tr = Tracker(models.copy(), ref, mpc, exec_cfg, online, np.random.default_rng(seed),
+                 cfg=TrackerConfig(max_ticks=max_ticks))
+    pose, pusher = world.pose, world.pusher
+    t0 = time.perf_counter()
+    while True:
+        out = tr.tick(TickInput(pose, pusher))
+        if out.phase in ("done", "failed"):
+            break
+        pose, pusher = world.step(out.path, out.speed_mps, TICK_S)
+    mae, mx = tracking_errors(np.array(tr.path)[:, :2], ref)
+    touched = [o for o in tr.outcomes if o.touched]
+    return {"completed": out.phase == "done", "failure": out.failure, "mae_mm": round(mae * 1e3, 3),
+            "max_mm": round(mx * 1e3, 3), "ticks": tr.ticks, "pushes": tr.pushes_done,
+            "smoothed": sum(o.smoothed for o in touched), "misses": len(tr.outcomes) - len(touched),
+            "progress": round(out.progress, 3), "wall_s": round(time.perf_counter() - t0, 2)}
+
+
+def _ints(s: str) -> list[int]:
+    return [int(v) for v in s.split(",") if v]
+
+
+def _arg(argv: list[str], name: str, default: str) -> str:
+    return argv[argv.index(name) + 1] if name in argv and argv.index(name) + 1 < len(argv) else default
+
+
+def run_study(objects: list[str], settings: list[int], Qs: list[int], Ls: list[int], seeds: list[int],
+              n: int = 10, max_ticks: int = 6000, mpc: MPCConfig | None = None,
+              exec_cfg: ExecutionConfig | None = None, log=None) -> dict:
+    base = mpc or MPCConfig()
+    runs = []
+    learned: dict[tuple[str, int], PushModels] = {}
+    for seed in seeds:
+        for name in objects:
+            obj = OBJECTS[name]
+            for st in settings:
+                on_target, online = SETTINGS[st]
+                learn_obj = obj if on_target else CYLINDER_X
+                key = (learn_obj.name, seed)
+                if key not in learned:
+                    learned[key] = explore(learn_obj, n, seed, exec_cfg)
+                for Q in Qs:
+                    for L in Ls:
+                        rec = track(learned[key], obj, online, seed, replace(base, samples=Q, horizon=L),
+                                    exec_cfg, max_ticks)
+                        rec = {"object": name, "setting": st, "Q": Q, "L": L, "seed": seed, **rec}
+                        runs.append(rec)
+                        if log is not None:
+                            log(rec)
+    summary = {}
+    for rec in runs:
+        key = f"{rec['object']}#{rec['setting']}/Q{rec['Q']}/L{rec['L']}"
+        summary.setdefault(key, []).append(rec)
+    out = {}
+    for key, recs in summary.items():
+        out[key] = {"runs": len(recs), "completed": sum(r["completed"] for r in recs),
+                    "mae_mm_median": round(float(np.median([r["mae_mm"] for r in recs])), 3),
+                    "mae_mm_mean": round(float(np.mean([r["mae_mm"] for r in recs])), 3),
+                    "max_mm_median": round(float(np.median([r["max_mm"] for r in recs])), 3),
+                    "ticks_median": int(np.median([r["ticks"] for r in recs])),
+                    "pushes_median": int(np.median([r["pushes"] for r in recs]))}
+    return {"study": "synthetic", "runs": runs, "summary": out}
+
+
+def main(argv: list[str]) -> int:
+    if not argv or argv[0] != "synthetic":
+        print("usage: unopush study synthetic [--json] [--objects X,B] [--settings 1,2,3,4] [--Q 50] "
+              "[--L 20] [--seeds 0,1,2] [--N 10] [--max-ticks 6000]", file=sys.stderr)
+        return 2
+    argv = argv[1:]
+    objects = [o for o in _arg(argv, "--objects", "X,B").split(",") if o]
+    bad = [o for o in objects if o not in OBJECTS]
+    if bad:
+        print(f"unknown objects {bad} (have {','.join(OBJECTS)})", file=sys.stderr)
+        return 2
+    settings = _ints(_arg(argv, "--settings", "1,2,3,4"))
+    if any(s not in SETTINGS for s in settings):
+        print("settings are 1..4", file=sys.stderr)
+        return 2
+    quiet = "--json" in argv
+
+    def log(rec):
+        if not quiet:
+            print(rec, file=sys.stderr)
+
+    res = run_study(objects, settings, _ints(_arg(argv, "--Q", "50")), _ints(_arg(argv, "--L", "20")),
+                    _ints(_arg(argv, "--seeds", "0,1,2")), int(_arg(argv, "--N", "10")),
+                    int(_arg(argv, "--max-ticks", "6000")), log=log)
+    print(json.dumps(res))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

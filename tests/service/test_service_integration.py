@@ -1,0 +1,125 @@
+"""The control service over a real router with the real PyBullet sim process (lockstep, true poses,
+no camera so it runs fast): goals are accepted or rejected with reasons, a learned model tracks a
+circle, cancel stops the pusher, a second goal is refused while one runs, a dead simulator aborts
+the goal while the service stays up, and a stored model survives a service restart."""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import time
+
+import numpy as np
+import pytest
+from unopush.core.gp import PushModels
+from unopush.protocol import MAX_MESSAGE_BYTES
+
+from tests.service.stack import ServiceStack, goal
+
+pytestmark = pytest.mark.integration
+
+MAE_BOUND_MM = 5.0          # circle r = 0.15 m, true poses, model learned on the same object, N = 10
+LEARN_TIMEOUT_S = 300.0
+TRACK_TIMEOUT_S = 400.0
+STOPPED_SPEED_MPS = 0.002   # "the pusher stopped": tip speed below 2 mm/s
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    s = ServiceStack(tmp_path_factory.mktemp("svc")).start()
+    yield s
+    s.stop()
+
+
+@pytest.fixture(scope="module")
+def learned(stack):
+    """A model learned from 10 pushes on X, saved as 'x-test'."""
+    g = goal(reference=None, models={"source": "learn", "pushes": 10, "save_as": "x-test"})
+    reply = stack.send(g)
+    assert reply["accepted"], reply
+    result = stack.wait_result(g["goal_id"], LEARN_TIMEOUT_S)
+    assert result.status == "succeeded", result.reason
+    return "x-test"
+
+
+@pytest.mark.parametrize("payload, code, needle", [
+    (b'{"schema": 1, "goal_id": "n1", "reference": {"kind": "circle", "radius_m": NaN}}', "invalid", "NaN"),
+    (b"", "invalid", "empty"),
+    (json.dumps(goal("u1", colour="red")).encode(), "invalid", "colour"),
+    (json.dumps(goal("s1", schema=7)).encode(), "invalid", "schema"),
+    (b'{"schema": 1, "goal_id": "o1", "reference": {"kind": "circle"}, "pad": "' + b"x" * MAX_MESSAGE_BYTES + b'"}',
+     "invalid", "exceeds"),
+    (json.dumps(goal("w1", reference={"kind": "circle", "radius_m": 0.9})).encode(), "out_of_workspace", "workspace"),
+    (json.dumps(goal("t1", anchor="table", reference={"kind": "waypoints", "points": [[0, 0], [0.5, 0]]})).encode(),
+     "out_of_workspace", "workspace"),
+    (json.dumps(goal("m1", models={"source": "model", "name": "nope"})).encode(), "unknown_model", "nope"),
+    (json.dumps(goal("e1", reference={"kind": "waypoints", "points": []})).encode(), "invalid", "reference"),
+])
+def test_bad_goals_are_rejected_with_a_reason_and_change_nothing(stack, payload, code, needle):
+    reply = stack.send(payload)
+    assert reply["accepted"] is False
+    assert reply["code"] == code
+    assert needle.lower() in reply["reason"].lower()
+    status = stack.status("service")
+    assert status is not None and status["detail"]["active_goal"] is None
+
+
+def test_learned_model_tracks_a_circle(stack, learned):
+    stack.reset()
+    g = goal(models={"source": "model", "name": learned}, online_update=True)
+    assert stack.send(g)["accepted"]
+    result = stack.wait_result(g["goal_id"], TRACK_TIMEOUT_S)
+    assert result.status == "succeeded", result.reason
+    assert result.mae_mm is not None and result.mae_mm < MAE_BOUND_MM, result
+    assert result.pose_source == "truth"
+    for name in ("run.mcap", "result.json", "path.png"):
+        assert (stack.tmp / "runs" / g["goal_id"] / name).exists(), name
+
+
+def test_second_goal_is_busy_and_cancel_stops_the_pusher(stack, learned):
+    stack.reset()
+    first = goal(models={"source": "model", "name": learned})
+    assert stack.send(first)["accepted"]
+    time.sleep(2.0)
+    second = stack.send(goal(models={"source": "model", "name": learned}))
+    assert second["accepted"] is False and second["code"] == "busy"
+    cancel = stack.get_json(stack.keys.goal_cancel, json.dumps({"schema": 1, "goal_id": first["goal_id"]}).encode(),
+                            timeout_s=10.0)
+    assert cancel and cancel[0]["cancelled"] == [first["goal_id"]]
+    result = stack.wait_result(first["goal_id"], 30.0)
+    assert result.status == "canceled"
+    time.sleep(1.0)
+    speed = float(np.linalg.norm(stack.ee_state()["velocity"][:2]))
+    assert speed < STOPPED_SPEED_MPS
+
+
+def test_stored_model_survives_a_service_restart(stack, learned):
+    before = stack.get_json(stack.keys.model(learned), json.dumps({"schema": 1, "name": learned}).encode())[0]
+    stack.service.stop()
+    stack.start_service()
+    stack.wait_ready()
+    after = stack.get_json(stack.keys.model(learned), json.dumps({"schema": 1, "name": learned}).encode())[0]
+    assert after["summary"]["checksum"] == before["summary"]["checksum"]
+    U = np.random.default_rng(1).uniform([0, -0.2], [2 * math.pi, 0.2], size=(32, 2))
+    a, b = PushModels.from_dict(before["model"]), PushModels.from_dict(after["model"])
+    assert np.array_equal(a.forward(U), b.forward(U))
+    index = stack.get_json(stack.keys.models_index)[0]
+    assert learned in [m["name"] for m in index["models"]]
+
+
+def test_killing_the_sim_aborts_the_goal_and_the_service_stays_up(tmp_path):
+    s = ServiceStack(tmp_path).start()
+    try:
+        g = goal(reference=None, models={"source": "learn", "pushes": 10, "save_as": "never"})
+        reply = s.send(g)
+        assert reply["accepted"], reply
+        time.sleep(3.0)
+        s.sim.signal(signal.SIGKILL)
+        result = s.wait_result(g["goal_id"], 30.0)
+        assert result.status == "aborted"
+        assert "endpoint" in result.reason or "clock" in result.reason
+        st = s.status("service")
+        assert st is not None and st["counters"]["aborted"] == 1
+    finally:
+        s.stop()
