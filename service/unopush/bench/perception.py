@@ -1,4 +1,4 @@
-"""`unopush bench perception --json`: detection time, and frame-publish → pose-arrival latency through a router."""
+"""`unopush bench perception [--json] [--frames N] [--rate HZ] [-- SIDECAR ARGS]`: frame-to-pose latency.
 
 Starts a Zenoh router in this process, the C++ sidecar ``build/perception_cpp/uno-perception`` as a
 child, publishes synthetic 640x480 mono8 frames of an AprilTag (tag36h11, rendered with cv2 under a
