@@ -118,22 +118,36 @@ class GPBank:
         return self.amplitude[j] * np.exp(-0.5 * np.maximum(sq, 0.0))
 
     def _precompute(self) -> None:
-        # log k_j(x, x_i) = -0.5|x/l|^2 + x.(x_i/l^2) - 0.5|x_i/l|^2. With augmented inputs
-        # [x, x*x, 1] this is ONE (n, 2d+1) @ (2d+1, C*N) matmul for all columns and points.
+        # log k_j(x, x_i) = -0.5|x/l_j|^2 + x.(x_i/l_j^2) - 0.5|x_i/l_j|^2. With augmented inputs
+        # [x, x*x, 1] (one column per query point) this is ONE (C*(N+1), 2d+1) @ (2d+1, n) matmul
+        # for all columns j and points; the result viewed as (C, N+1, n) is exponentiated in place
+        # and contracted with the weights (C, 1, N+1) by one batched matmul -> (C, 1, n). Row N of
+        # every column block is zero (exp(0) = 1) and carries the output mean as its weight.
         C, N = self.alpha.shape
         d = self.X.shape[1]
         inv_l2 = 1.0 / self.length_scales**2  # (C, d)
-        Wa = np.zeros((2 * d + 1, C * N))
-        wblock = np.zeros((C * N, C))  # amplitude * alpha * std folded in, block diagonal
-        for j in range(C):
-            sl = slice(j * N, (j + 1) * N)
-            Wa[:d, sl] = (self.X * inv_l2[j]).T
-            Wa[d:2 * d, sl] = -0.5 * inv_l2[j][:, None]
-            Wa[2 * d, sl] = -0.5 * (self.X**2 * inv_l2[j]).sum(1)
-            wblock[sl, j] = self.amplitude[j] * self.alpha[j] * self.y_std[j]
-        self._Wa = Wa
-        self._Wblock = wblock
+        WT = np.zeros((C, N + 1, 2 * d + 1))
+        WT[:, :N, :d] = self.X[None] * inv_l2[:, None, :]
+        WT[:, :N, d:2 * d] = -0.5 * inv_l2[:, None, :]
+        WT[:, :N, 2 * d] = -0.5 * (self.X[None] ** 2 * inv_l2[:, None, :]).sum(2)
+        self._WT = WT.reshape(C * (N + 1), 2 * d + 1)
+        w = np.empty((C, 1, N + 1))
+        w[:, 0, :N] = self.amplitude[:, None] * self.alpha * self.y_std[:, None]  # amplitude, std folded
+        w[:, 0, N] = self.y_mean
+        self._w = w
         self._C, self._N, self._d = C, N, d
+
+    def kernel_arrays(self, in_scale=None, out_scale=None) -> tuple[np.ndarray, np.ndarray]:
+        """``(WT (C*(N+1), 2d+1), w (C, 1, N+1))`` of ``predict_columns`` with an input scaling
+        (features = ``in_scale * inputs``) and an output scaling folded in (copies)."""
+        WT, w = self._WT.copy(), self._w.copy()
+        if in_scale is not None:
+            s = np.asarray(in_scale, dtype=float)
+            WT[:, :self._d] *= s
+            WT[:, self._d:2 * self._d] *= s * s
+        if out_scale is not None:
+            w *= np.asarray(out_scale, dtype=float)[:, None, None]
+        return WT, w
 
     def augment(self, X: np.ndarray) -> np.ndarray:
         """``[X, X*X, 1]`` rows for ``predict_augmented``."""
@@ -150,12 +164,8 @@ class GPBank:
         return self.predict_augmented(self.augment(np.asarray(X, dtype=float)))
 
     def predict_augmented(self, Xa: np.ndarray) -> np.ndarray:
-        """Posterior means from augmented inputs ``[X, X*X, 1]`` (the hot path)."""
-        k = Xa @ self._Wa
-        np.exp(k, out=k)
-        out = k @ self._Wblock
-        out += self.y_mean
-        return out
+        """Posterior means ``(n, C)`` from augmented inputs ``[X, X*X, 1]`` rows ``(n, 2d+1)``."""
+        return predict_columns(self._WT, self._w, np.ascontiguousarray(Xa.T))[:, 0].T
 
     def predict_std(self, X: np.ndarray) -> np.ndarray:
         """Posterior standard deviations ``(n, C)`` in output units (includes the noise level)."""
@@ -175,6 +185,34 @@ class GPBank:
         self.amplitude = np.array([h["amplitude"] for h in hypers], dtype=float)
         self.length_scales = np.array([h["length_scales"] for h in hypers], dtype=float)
         self.noise = np.array([h["noise"] for h in hypers], dtype=float)
+
+
+def predict_columns(WT: np.ndarray, w: np.ndarray, XaT: np.ndarray, work: np.ndarray | None = None,
+                    out: np.ndarray | None = None) -> np.ndarray:
+    """Batched posterior means of C GP columns at n points (the MPC hot path).
+
+    ``WT (C*(N+1), 2d+1)`` and ``w (C, 1, N+1)`` from ``GPBank.kernel_arrays``; ``XaT (2d+1, n)``
+    augmented inputs ``[x; x*x; 1]`` as contiguous rows; optional buffers ``work (C*(N+1), n)``
+    and ``out (C, 1, n)``. Returns ``out``: one matmul for the exponents of all columns, one
+    in-place exp, one batched matmul with the weights (means included).
+    """
+    k = np.matmul(WT, XaT, out=work)
+    np.exp(k, out=k)
+    return np.matmul(w, k.reshape(w.shape[0], w.shape[2], k.shape[1]), out=out)
+
+
+@dataclass(frozen=True)
+class RolloutKernels:
+    """``predict_columns`` arrays of both models with the feature and unit scales folded in.
+
+    forward: augmented rows ``[cos a, sin a, beta, (.)^2, 1]`` -> ``g`` (m, m, rad);
+    inverse: augmented rows ``[g, g^2, 1]`` with ``g`` in (m, m, rad) -> ``(cos a, sin a, beta)``
+    (alpha = atan2, beta clipped to +-beta_limit). Rebuilt on every (re)fit.
+    """
+
+    forward: tuple[np.ndarray, np.ndarray]
+    inverse: tuple[np.ndarray, np.ndarray]
+    beta_limit: float
 
 
 class PushModels:
@@ -227,6 +265,7 @@ class PushModels:
             self._fwd.optimise(self.control_features(U), self.motion_features(G), seed)
             self._inv.optimise(self.motion_features(G), Uc, seed)
             self._cache_step()
+            self._cache_kernels()
         else:
             self._refit(U, G, Uc)
         self._fitted = True
@@ -252,6 +291,19 @@ class PushModels:
         self._cache_step()
         self._fwd.refit(self.control_features(U), self.motion_features(G))
         self._inv.refit(self.motion_features(G), Uc)
+        self._cache_kernels()
+
+    def _cache_kernels(self) -> None:
+        # Feature and unit scales folded into the kernel arrays: Gamma takes [cos a, sin a, beta]
+        # and returns (m, m, rad); Gamma^-1 takes g in (m, m, rad) and returns (cos a, sin a, beta).
+        fwd_in = np.array([1.0, 1.0, self.config.beta_feature_scale])
+        self._kernels = RolloutKernels(self._fwd.kernel_arrays(fwd_in, self._out_scale),
+                                       self._inv.kernel_arrays(self._in_scale), self.config.beta_limit_rad)
+
+    def rollout_kernels(self) -> RolloutKernels:
+        """The precomputed arrays of the batched hot path (see ``RolloutKernels``)."""
+        self._check()
+        return self._kernels
 
     # -- prediction ---------------------------------------------------------------------------
     def _check(self) -> None:
@@ -262,16 +314,13 @@ class PushModels:
         """Gamma: controls ``(n, 2)`` (rad) -> mean body-frame motions ``(n, 3)`` (m, m, rad)."""
         self._check()
         U = np.asarray(U, dtype=float)
-        n = U.shape[0]
-        Xa = np.empty((n, 7))  # augmented features [f, f*f, 1] built in place (hot path)
-        np.cos(U[:, 0], out=Xa[:, 0])
-        np.sin(U[:, 0], out=Xa[:, 1])
-        np.multiply(U[:, 1], self.config.beta_feature_scale, out=Xa[:, 2])
-        np.multiply(Xa[:, :3], Xa[:, :3], out=Xa[:, 3:6])
-        Xa[:, 6] = 1.0
-        Y = self._fwd.predict_augmented(Xa)
-        Y *= self._out_scale
-        return Y
+        XaT = np.empty((7, U.shape[0]))  # augmented features [f; f*f; 1] as rows
+        np.cos(U[:, 0], out=XaT[0])
+        np.sin(U[:, 0], out=XaT[1])
+        XaT[2] = U[:, 1]  # beta_feature_scale is folded into the kernel arrays
+        np.multiply(XaT[:3], XaT[:3], out=XaT[3:6])
+        XaT[6] = 1.0
+        return predict_columns(*self._kernels.forward, XaT)[:, 0].T.copy()
 
     def forward_std(self, U) -> np.ndarray:
         """Posterior std of Gamma ``(n, 3)`` (m, m, rad)."""
@@ -284,15 +333,15 @@ class PushModels:
         """Gamma^-1: body-frame motions ``(n, 3)`` -> controls ``(n, 2)``; alpha via atan2, beta clipped."""
         self._check()
         G = np.asarray(G, dtype=float)
-        Xa = np.empty((G.shape[0], 7))
-        np.multiply(G, self._in_scale, out=Xa[:, :3])
-        np.multiply(Xa[:, :3], Xa[:, :3], out=Xa[:, 3:6])
-        Xa[:, 6] = 1.0
-        Y = self._inv.predict_augmented(Xa)
+        XaT = np.empty((7, G.shape[0]))
+        XaT[:3] = G.T  # feature scales are folded into the kernel arrays
+        np.multiply(XaT[:3], XaT[:3], out=XaT[3:6])
+        XaT[6] = 1.0
+        Y = predict_columns(*self._kernels.inverse, XaT)[:, 0]
         lim = self.config.beta_limit_rad
         out = np.empty((G.shape[0], 2))
-        np.arctan2(Y[:, 1], Y[:, 0], out=out[:, 0])
-        np.clip(Y[:, 2], -lim, lim, out=out[:, 1])
+        np.arctan2(Y[1], Y[0], out=out[:, 0])
+        np.clip(Y[2], -lim, lim, out=out[:, 1])
         return out
 
     # -- serialisation ------------------------------------------------------------------------

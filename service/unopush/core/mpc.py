@@ -139,13 +139,55 @@ def _limit_change(U: np.ndarray, u_prev: np.ndarray, rho: float) -> None:
     U[:, 1] = u_prev[1] + db * f
 
 
+_WINDOW_CACHE: dict = {}
+
+
+def _windows(prepared, width: int, lookahead: int, angles: bool):
+    """Padded reference arrays and window tables of a ``prepare_reference`` tuple (cached per
+    tuple identity; the tuple is kept alive by the cache entry).
+
+    The reference is padded with ``width + lookahead`` copies of its last waypoint so that
+    windows and look-ahead targets never need clipping (a clipped index repeats the last
+    waypoint; argmin keeps the first of equal values, so the results are the same).
+    Returns ``(xy_target (2, M) view: padded xy shifted by lookahead, win_xy (2, width, M),
+    win_t (width, M) or None)`` with ``win[..., w, j] = padded[..., j + w]``.
+    """
+    key = (id(prepared), width, lookahead, angles)
+    hit = _WINDOW_CACHE.get(key)
+    if hit is not None and hit[0] is prepared:
+        return hit[1]
+    rx, ry, rt = prepared[0], prepared[1], prepared[2]
+    M, pad = len(rx), width + lookahead
+    P = np.empty((3, M + pad))
+    for i, v in enumerate((rx, ry, rt)):
+        P[i, :M] = v
+        P[i, M:] = v[-1]
+    win = np.empty((3, width, M))
+    for w in range(width):
+        win[:, w] = P[:, w:w + M]
+    out = (P[:2, lookahead:lookahead + M], np.ascontiguousarray(win[:2]), win[2] if angles else None,
+           P[2, lookahead:lookahead + M])
+    if len(_WINDOW_CACHE) >= 8:
+        _WINDOW_CACHE.clear()
+    _WINDOW_CACHE[key] = (prepared, out)
+    return out
+
+
 def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, cfg: MPCConfig,
                 rng: np.random.Generator, prepared=None, u_prev=None) -> MPCResult:
     """Alg. 4: choose the first control of the best of Q sampled rollouts of length L.
 
     ``reference`` is ``(M, 3)`` waypoints (m, m, rad); ``progress_index`` the monotonic index of
-    the object's progress; ``prepared`` optional ``prepare_reference(reference)`` to skip that work;
-    ``u_prev`` the previously executed control (for ``switch_cost_m``), None if there is none.
+    the object's progress; ``prepared`` optional ``prepare_reference(reference)`` to skip that work
+    (and to reuse cached window tables across calls); ``u_prev`` the previously executed control
+    (for ``switch_cost_m``), None if there is none.
+
+    Hot path (docs/algorithm.md): the rollout state is kept as contiguous rows ``(3, Q)`` in one
+    preallocated ``(L+1, 3, Q)`` array; rotations act on stacked ``(2, Q)`` rows through one
+    ``(2, 2, Q)`` array of cos/sin; the reference is padded so windows and look-ahead targets
+    need no clipping; windows are searched on squared distances (the minima's square roots are
+    summed at the end); with a model offering ``rollout_kernels()`` (``PushModels``) every model
+    call is one ``gp.predict_columns`` into preallocated buffers, otherwise ``inverse``/``forward``.
     """
     ref = np.asarray(reference, dtype=float)
     pose = np.asarray(pose_xyt, dtype=float)
@@ -153,70 +195,164 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
     if Q <= 0 or L <= 0:
         u, j, target = greedy_control(pose, ref, progress_index, model, cfg)
         return MPCResult(u, 0.0, pose[None].copy(), target)
-    rx, ry, rt, s = prepare_reference(ref) if prepared is None else prepared
+    if prepared is None:
+        prepared = prepare_reference(ref)
+    rt, s = prepared[2], prepared[3]
     start = int(min(max(progress_index, 0), M - 1))
     j0 = nearest_waypoint(pose, ref, start, cfg.window, cfg.angle_weight)
     aw = cfg.angle_weight
-    offs = np.arange(int(cfg.rollout_window))
-    # all perturbations at once: (L, Q, 3); rollout 0 unperturbed if include_greedy
-    xi = rng.normal(size=(L, Q, 3)) * np.array([cfg.perturb_xy_m, cfg.perturb_xy_m, cfg.perturb_theta_rad])
+    W, la = max(int(cfg.rollout_window), 1), max(int(cfg.lookahead), 0)
+    xy_target, wxy, wt, t_target = _windows(prepared, W, la, bool(aw))
+    # all perturbations at once: (L, Q, 3), rollout 0 unperturbed if include_greedy
+    # (standard_normal == normal(0, 1) bit for bit, same stream, less overhead)
+    xi = rng.standard_normal(size=(L, Q, 3))
+    xi *= np.array([cfg.perturb_xy_m, cfg.perturb_xy_m, cfg.perturb_theta_rad])
     if cfg.include_greedy:
         xi[:, 0] = 0.0
-    if cfg.later_perturb_scale != 1.0:
-        xi[1:] *= cfg.later_perturb_scale
-    cxi, sxi = np.cos(xi[..., 2]), np.sin(xi[..., 2])
+    later = cfg.later_perturb_scale
+    if later != 1.0:
+        xi[1:] *= later
+    n_pert = 1 if later == 0.0 else L  # steps with a perturbation
+    xi = np.ascontiguousarray(xi[:n_pert].transpose(0, 2, 1))  # (n_pert, 3, Q) rows
     theta0 = rt[j0] + float(wrap_angle(pose[2] - rt[j0]))  # heading on the reference's branch
-    x = np.full(Q, pose[0])
-    y = np.full(Q, pose[1])
-    t = np.full(Q, theta0)
-    idx = np.full(Q, j0)
     traj = np.empty((L + 1, 3, Q))
-    traj[0] = (x, y, t)
-    cost = np.zeros(Q)
-    rows = np.arange(Q)
+    traj[0, 0], traj[0, 1], traj[0, 2] = pose[0], pose[1], theta0
+    idx = np.full(Q, j0)
+    dmin = np.empty((L, Q))  # per step: min over the window of Delta (or Delta^2 if aw == 0)
     last = M - 1
-    G = np.empty((Q, 3))
-    u0 = None
+    step = getattr(model, "typical_step_m", None) if cfg.clamp_desired else None
+    step = float(step) if step else None
     keep_prev = bool(cfg.include_previous and u_prev is not None and Q > 1)
     clip = bool(u_prev is not None and cfg.max_change > 0)
     up = None if u_prev is None else np.asarray(u_prev, dtype=float)
+    kern = model.rollout_kernels() if hasattr(model, "rollout_kernels") else None
+    # Gamma^-1 input rows [gx, gy, gx^2, gy^2, 1, gt, gt^2] (g in m, m, rad): the kernel columns
+    # are permuted to match, so with a zero rotation input the first 5 rows alone are used.
+    XI = np.zeros((7, Q))
+    XF = np.empty((7, Q))  # Gamma input rows [cos a, sin a, beta; squares; 1]
+    XI[4] = 1.0
+    XF[6] = 1.0
+    RT = np.empty((2, 2, Q))  # [[c, s], [-s, c]] = R(t)^T per rollout; R = RT.transpose(1, 0, 2)
+    R = RT.transpose(1, 0, 2)
+    T4 = np.empty((2, 2, Q))
+    tmp, ua = np.empty(Q), np.empty(Q)
+    if kern is not None:
+        WTi, wi = kern.inverse
+        WTf, wf = kern.forward
+        Ki, Kf = np.empty((WTi.shape[0], Q)), np.empty((WTf.shape[0], Q))
+        WTi = np.ascontiguousarray(WTi[:, [0, 1, 3, 4, 6, 2, 5]])
+        WTi5 = np.ascontiguousarray(WTi[:, :5])
+        Ki3, Kf3 = Ki.reshape(wi.shape[0], wi.shape[2], Q), Kf.reshape(wf.shape[0], wf.shape[2], Q)
+        Yi, Yf = np.empty((wi.shape[0], 1, Q)), np.empty((wf.shape[0], 1, Q))
+        lim = kern.beta_limit
+    u0 = None
+    arctan2, cos, sin, multiply, add, subtract, matmul, exp = (
+        np.arctan2, np.cos, np.sin, np.multiply, np.add, np.subtract, np.matmul, np.exp)
+    gr_zero = False  # XI[2] (desired rotation) known to be all zero
     for k in range(L + 1):
+        xy, t = traj[k, :2], traj[k, 2]
         if k > 0:
             # nearest waypoint in a short window ahead of each rollout's own index (monotonic)
-            cand = idx[:, None] + offs
-            np.minimum(cand, last, out=cand)
-            d = np.hypot(rx[cand] - x[:, None], ry[cand] - y[:, None])
+            dv = wxy.take(idx, axis=2)  # (2, W, Q)
+            dv -= xy[:, None, :]
+            dv *= dv
+            d2 = add(dv[0], dv[1])
             if aw:
-                d += aw * np.abs(rt[cand] - t[:, None])
-            jj = d.argmin(axis=1)
-            idx = cand[rows, jj]
-            cost += d[rows, jj]  # min_j Delta(Y_j, X_k), k = 1..L
+                d = np.sqrt(d2, out=d2)
+                d += aw * np.abs(wt.take(idx, axis=1) - t)
+                jj = d.argmin(axis=0)
+            else:
+                jj = d2.argmin(axis=0)
+            d2.min(axis=0, out=dmin[k - 1])
+            idx += jj
             if k == L:
                 break
-        tg = np.minimum(idx + cfg.lookahead, last)
-        # desired body-frame motion g = X^-1 Y_{j*+1}, then g . g_xi
-        c, sn = np.cos(t), np.sin(t)
-        dx, dy = rx[tg] - x, ry[tg] - y
-        gx, gy, gt = c * dx + sn * dy, c * dy - sn * dx, rt[tg] - t
-        cg, sg = np.cos(gt), np.sin(gt)
-        xk, yk = xi[k, :, 0], xi[k, :, 1]
-        G[:, 0] = gx + cg * xk - sg * yk
-        G[:, 1] = gy + sg * xk + cg * yk
-        G[:, 2] = (gt if cfg.target_heading else 0.0) + xi[k, :, 2]
-        U = model.inverse(clamp_motions(G, model, cfg))
+        # desired body-frame motion g = X^-1 Y_{j*+lookahead} (then g . g_xi on perturbed steps)
+        cos(t, out=RT[0, 0])
+        sin(t, out=RT[0, 1])
+        np.negative(RT[0, 1], out=RT[1, 0])
+        RT[1, 1] = RT[0, 0]
+        D = subtract(xy_target.take(idx, axis=1), xy)
+        multiply(RT, D, out=T4)
+        add(T4[:, 0], T4[:, 1], out=XI[:2])  # (c dx + s dy, -s dx + c dy)
+        gx, gy, gr = XI[0], XI[1], XI[5]
+        if k < n_pert:
+            gt = subtract(t_target.take(idx), t)
+            cg, sg = cos(gt), sin(gt)
+            xk, yk, tk = xi[k]
+            gx += multiply(cg, xk, out=tmp)
+            gx -= multiply(sg, yk, out=tmp)
+            gy += multiply(sg, xk, out=tmp)
+            gy += multiply(cg, yk, out=tmp)
+            if cfg.target_heading:
+                add(gt, tk, out=gr)
+            else:
+                gr[:] = tk
+            gr_zero = False
+        elif cfg.target_heading:
+            subtract(t_target.take(idx), t, out=gr)
+        elif not gr_zero:
+            XI[5:] = 0.0
+            gr_zero = True
+        if step:  # clamp_motions in place: f = min(1, step / |g|) == step / max(|g|, step)
+            np.hypot(gx, gy, out=tmp)
+            np.maximum(tmp, step, out=tmp)
+            np.divide(step, tmp, out=tmp)
+            XI[:2] *= tmp
+            if not gr_zero:
+                gr *= tmp
+        if kern is not None:
+            multiply(XI[:2], XI[:2], out=XI[2:4])
+            if not gr_zero:
+                multiply(gr, gr, out=XI[6])
+            if gr_zero:  # zero rotation input: its two rows of the exponent matmul drop out
+                exp(matmul(WTi5, XI[:5], out=Ki), out=Ki)
+            else:
+                exp(matmul(WTi, XI, out=Ki), out=Ki)
+            matmul(wi, Ki3, out=Yi)
+            b = XF[2]
+            np.maximum(Yi[2, 0], -lim, out=b)
+            np.minimum(b, lim, out=b)
+            if k == 0:
+                a = arctan2(Yi[1, 0], Yi[0, 0], out=ua)
+            else:  # Gamma features (cos a, sin a) of a = atan2(y1, y0): (y0, y1) / |(y0, y1)|
+                multiply(Yi[0, 0], Yi[0, 0], out=tmp)
+                tmp += multiply(Yi[1, 0], Yi[1, 0], out=ua)
+                np.sqrt(tmp, out=tmp)
+                np.maximum(tmp, 1e-300, out=tmp)
+                np.divide(Yi[:2, 0], tmp, out=XF[:2])
+                a = None
+        else:
+            U = model.inverse(XI[[0, 1, 5]].T.copy())
+            a, b = U[:, 0], U[:, 1]
         if k == 0:
+            U = np.stack([a, b], 1)
             if clip:
                 _limit_change(U[1:] if cfg.include_greedy else U, up, cfg.max_change)
             if keep_prev:
                 U[1] = up
             u0 = U
-        g = model.forward(U)
-        # X_{k+1} = X_k . Gamma(u)
-        x = x + c * g[:, 0] - sn * g[:, 1]
-        y = y + sn * g[:, 0] + c * g[:, 1]
-        t = t + g[:, 2]
-        traj[k + 1] = (x, y, t)
-    del cxi, sxi
+            a, b = U[:, 0], U[:, 1]
+            XF[2] = b
+        if kern is not None:
+            if a is not None:
+                cos(a, out=XF[0])
+                sin(a, out=XF[1])
+            multiply(XF[:3], XF[:3], out=XF[3:6])
+            exp(matmul(WTf, XF, out=Kf), out=Kf)
+            matmul(wf, Kf3, out=Yf)
+            g = Yf[:, 0]
+        else:
+            g = model.forward(np.stack([a, b], 1)).T
+        # X_{k+1} = X_k . Gamma(u): xy += R(t) g_xy, t += g_t
+        nxt = traj[k + 1]
+        multiply(R, g[:2], out=T4)
+        add(T4[:, 0], T4[:, 1], out=nxt[:2])
+        nxt[:2] += xy
+        add(t, g[2], out=nxt[2])
+    if not aw:
+        np.sqrt(dmin, out=dmin)
+    cost = dmin.sum(axis=0)  # sum_k min_j Delta(Y_j, X_k), k = 1..L
     if cfg.cost == "progress":
         nominal = min(L * cfg.step_m, s[-1] - s[j0])
         shortfall = np.maximum(nominal - (s[idx] - s[j0]), 0.0)
@@ -224,7 +360,7 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
     elif cfg.cost != "paper":
         raise ValueError(f"unknown MPC cost {cfg.cost!r}")
     if u_prev is not None and cfg.switch_cost_m:
-        cost += cfg.switch_cost_m * (control_distance(u0, np.asarray(u_prev, dtype=float)) >= cfg.sigma)
+        cost += cfg.switch_cost_m * (control_distance(u0, up) >= cfg.sigma)
     q = int(np.argmin(cost))
     best = traj[:, :, q].copy()
     best[:, 2] = wrap_angle(best[:, 2])
