@@ -14,6 +14,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("unopush.bench.cli", "micro-benchmarks printing JSON (mpc, tick, sim, perception)"),
     "study": ("unopush.bench.study", "closed-loop precision studies printing JSON"),
     "sim": ("unopush_sim.cli", "the PyBullet endpoint process and its scene control (reset, truth)"),
+    "franka": ("unopush.franka.cli", "the Franka robot endpoint (franky/libfranka)"),
     "router": ("unopush.service.router_main", "a Zenoh router in a Python session"),
     "serve": ("unopush.service.main", "the control service (20 Hz loop, goals, model store)"),
     "up": ("unopush.service.up", "the whole stack as supervised children"),

@@ -48,6 +48,8 @@ def serve_parser() -> argparse.ArgumentParser:
     ap.add_argument("--tick-s", type=float, default=d.tick_s, help="lockstep tick of sim time (s)")
     ap.add_argument("--lockstep-timeout-s", type=float, default=d.lockstep_timeout_s,
                     help="wall time to wait for a ClockAck before stepping anyway (0: never wait)")
+    ap.add_argument("--lockstep-holder-timeout-s", type=float, default=d.lockstep_holder_timeout_s,
+                    help="the same while a client holds the lease (default %(default)s s)")
     ap.add_argument("--camera-hz", type=float, default=d.camera_hz, help="realtime frame rate")
     ap.add_argument("--camera-width", type=int, default=CameraConfig().width)
     ap.add_argument("--camera-height", type=int, default=CameraConfig().height)
@@ -70,7 +72,8 @@ def config_from_args(a: argparse.Namespace) -> SimConfig:
     scene = replace(SceneConfig(), camera=cam, arm_visible=a.arm_visible)
     return replace(d, connect=a.connect, prefix=a.prefix, object=a.object_spec or a.object or d.object,
                    pose=tuple(a.pose), seed=a.seed, mode=a.mode, tick_s=a.tick_s,
-                   lockstep_timeout_s=a.lockstep_timeout_s, camera_hz=a.camera_hz, camera=not a.no_camera,
+                   lockstep_timeout_s=a.lockstep_timeout_s, lockstep_holder_timeout_s=a.lockstep_holder_timeout_s,
+                   camera_hz=a.camera_hz, camera=not a.no_camera,
                    truth_as_pose=a.truth_as_pose, speed_limit_mps=a.speed_limit_mps,
                    command_timeout_s=a.command_timeout_s, scene=scene)
 

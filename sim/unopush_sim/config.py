@@ -5,24 +5,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from unopush.endpoint.guard import Workspace
 from unopush.protocol import DEFAULT_PREFIX
 from unopush.transport.session import DEFAULT_ENDPOINT
-
-
-@dataclass(frozen=True)
-class Workspace:
-    """Rectangle of allowed pusher positions in the table frame (m)."""
-
-    x: tuple[float, float] = (-0.22, 0.18)
-    y: tuple[float, float] = (-0.30, 0.30)
-
-    def contains(self, x: float, y: float) -> str | None:
-        """None if inside, else the refusal reason."""
-        if not self.x[0] <= x <= self.x[1]:
-            return "outside workspace on x"
-        if not self.y[0] <= y <= self.y[1]:
-            return "outside workspace on y"
-        return None
 
 
 @dataclass(frozen=True)
@@ -67,7 +52,8 @@ class SimConfig:
     seed: int = 0
     mode: str = "lockstep"           # lockstep | realtime
     tick_s: float = 0.05             # lockstep tick of sim time
-    lockstep_timeout_s: float = 1.0  # wall time to wait for a ClockAck before stepping anyway
+    lockstep_timeout_s: float = 1.0  # wall time to wait for a ClockAck before stepping anyway (no lease holder)
+    lockstep_holder_timeout_s: float = 10.0  # the same while a client holds the lease (determinism under load)
     camera_hz: float = 20.0          # realtime rendering rate
     camera: bool = True              # False: no rendering (--no-camera)
     truth_as_pose: bool = False

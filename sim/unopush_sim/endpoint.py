@@ -1,12 +1,12 @@
 """The simulator endpoint: the robot + camera + scene contract of UNO Push over Zenoh, backed by PyBullet.
 
-Threads: Zenoh callbacks only validate against plain Python state (under ``self._lock``) and enqueue;
+Threads: Zenoh callbacks only validate against plain Python state (the thread-safe
+:class:`~unopush.endpoint.guard.CommandGuard`) and enqueue;
 one physics thread owns the PyBullet client and does every step, render and publish.
 """
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import queue
@@ -16,6 +16,8 @@ from dataclasses import replace
 from typing import Any
 
 import zenoh
+from unopush.endpoint.guard import CommandGuard, GuardLimits
+from unopush.endpoint.motion import Motion
 from unopush.errors import ProtocolError, SpecError
 from unopush.protocol import (
     CameraInfo,
@@ -23,12 +25,9 @@ from unopush.protocol import (
     ClockAck,
     ComponentStatus,
     EeCommand,
-    EeCommandReply,
     EeState,
     ImageHeader,
     Keys,
-    LeaseReply,
-    LeaseRequest,
     ObjectPose,
     SimReset,
     SimResetReply,
@@ -39,7 +38,6 @@ from unopush.transport.session import ZenohConfig, open_session
 
 from unopush_sim import spec as specs
 from unopush_sim.config import SimConfig
-from unopush_sim.motion import Motion, polyline_length
 from unopush_sim.scene import Scene
 
 log = logging.getLogger("unopush_sim")
@@ -52,14 +50,6 @@ def _payload(query: zenoh.Query) -> bytes:
     return query.payload.to_bytes() if query.payload is not None else b""
 
 
-def _seq_of(raw: bytes) -> int:
-    try:
-        seq = json.loads(raw).get("seq", -1)
-        return seq if isinstance(seq, int) and not isinstance(seq, bool) else -1
-    except Exception:  # noqa: BLE001 - best effort for the reply of a malformed command
-        return -1
-
-
 class SimEndpoint:
     def __init__(self, cfg: SimConfig, initial_spec: specs.ObjectSpec):
         self.cfg = cfg
@@ -68,24 +58,16 @@ class SimEndpoint:
         self.pose = tuple(cfg.pose)
         self.seed = cfg.seed
         self.started = time.monotonic()
-        self._lock = threading.Lock()
         self._stop = threading.Event()
         self._ack = threading.Condition()
         self._ack_tick = -1
         self._cmds: queue.SimpleQueue = queue.SimpleQueue()
         self._resets: queue.SimpleQueue = queue.SimpleQueue()
-        # lease (guarded by _lock)
-        self.holder: str | None = None
-        self._granted_at = 0.0
-        self._tokens: set[str] = set()
-        self._lease_lost = False
-        self.last_seq: int | None = None
-        self.last_sent_wall: float | None = None
-        self.refusals = 0
-        self.refusal_reason = ""
-        self._refused_since_accept = False
-        self.counters = {"ticks": 0, "frames": 0, "commands": 0, "refusals": 0, "resets": 0, "steps": 0,
-                         "lockstep_timeouts": 0}
+        # lease, seq and command checks (thread-safe, shared with the Franka bridge)
+        self.guard = CommandGuard(GuardLimits(workspace=cfg.scene.workspace, speed_limit_mps=cfg.speed_limit_mps,
+                                              max_path_length_m=cfg.max_path_length_m,
+                                              lease_token_grace_s=cfg.lease_token_grace_s))
+        self.counters = {"ticks": 0, "frames": 0, "resets": 0, "steps": 0, "lockstep_timeouts": 0}
         self.timing: dict[str, float] = {}
         self._truth: TruthPose | None = None
         self._camera_info: CameraInfo | None = None
@@ -150,90 +132,18 @@ class SimEndpoint:
     # -- Zenoh callbacks (never touch PyBullet) --------------------------------------------------------
 
     def _on_acquire(self, query: zenoh.Query) -> None:
-        try:
-            req = decode(LeaseRequest, _payload(query))
-        except ProtocolError as exc:
-            query.reply(query.key_expr, LeaseReply(granted=False, reason=f"not valid: {exc}").to_bytes())
-            return
-        with self._lock:
-            if self.holder is None or self.holder == req.client_id:
-                if self.holder != req.client_id:
-                    self.last_seq, self.last_sent_wall = None, None
-                self.holder = req.client_id
-                self._granted_at = time.monotonic()
-                reply = LeaseReply(granted=True, holder=self.holder)
-            else:
-                reply = LeaseReply(granted=False, holder=self.holder, reason=f"held by {self.holder}")
-        query.reply(query.key_expr, reply.to_bytes())
+        query.reply(query.key_expr, self.guard.acquire(_payload(query)).to_bytes())
 
     def _on_release(self, query: zenoh.Query) -> None:
-        try:
-            req = decode(LeaseRequest, _payload(query))
-        except ProtocolError as exc:
-            query.reply(query.key_expr, LeaseReply(granted=False, reason=f"not valid: {exc}").to_bytes())
-            return
-        with self._lock:
-            if self.holder == req.client_id:
-                self.holder = None
-                self._lease_lost = True  # the physics thread stops the pusher
-                reply = LeaseReply(granted=False, holder=None, reason="released")
-            else:
-                reply = LeaseReply(granted=False, holder=self.holder, reason="not the holder")
-        query.reply(query.key_expr, reply.to_bytes())
+        query.reply(query.key_expr, self.guard.release(_payload(query)).to_bytes())  # physics thread stops
 
     def _on_token(self, sample: zenoh.Sample) -> None:
         client = str(sample.key_expr).rsplit("/", 1)[-1]
-        with self._lock:
-            if sample.kind == zenoh.SampleKind.DELETE:
-                self._tokens.discard(client)
-                if client == self.holder:
-                    self.holder = None
-                    self._lease_lost = True
-            else:
-                self._tokens.add(client)
-
-    def _refuse(self, seq: int, reason: str) -> EeCommandReply:
-        self.refusals += 1
-        self.counters["refusals"] += 1
-        self.refusal_reason = reason
-        self._refused_since_accept = True
-        return EeCommandReply(seq=seq, accepted=False, reason=reason)
+        self.guard.token(client, alive=sample.kind != zenoh.SampleKind.DELETE)
 
     def _on_cmd(self, query: zenoh.Query) -> None:
-        raw = _payload(query)
-        with self._lock:
-            reply = self._check_cmd(raw)
+        reply = self.guard.check(_payload(query), on_accept=self._cmds.put)
         query.reply(query.key_expr, reply.to_bytes())
-
-    def _check_cmd(self, raw: bytes) -> EeCommandReply:
-        try:
-            cmd = decode(EeCommand, raw)
-        except ProtocolError as exc:
-            return self._refuse(_seq_of(raw), str(exc))
-        if self.holder is None or cmd.client_id != self.holder:
-            return self._refuse(cmd.seq, "not the holder")
-        if self.last_seq is not None and cmd.seq <= self.last_seq:
-            return self._refuse(cmd.seq, f"seq {cmd.seq} not after {self.last_seq}")
-        if cmd.kind == "path":
-            if not cmd.points:
-                return self._refuse(cmd.seq, "path needs at least one point")
-            ws = self.cfg.scene.workspace
-            for q in cmd.points:
-                why = ws.contains(q[0], q[1])
-                if why:
-                    return self._refuse(cmd.seq, why)
-            if cmd.speed_mps > self.cfg.speed_limit_mps:
-                return self._refuse(cmd.seq, f"speed {cmd.speed_mps:g} above limit {self.cfg.speed_limit_mps:g}")
-            if cmd.speed_mps <= 0:
-                return self._refuse(cmd.seq, "speed must be positive")
-            length = polyline_length(cmd.points)
-            if length > self.cfg.max_path_length_m:
-                return self._refuse(cmd.seq, f"path length {length:.3f} m above limit {self.cfg.max_path_length_m:g}")
-        self.last_seq, self.last_sent_wall = cmd.seq, cmd.sent_wall_s
-        self._refused_since_accept = False
-        self.counters["commands"] += 1
-        self._cmds.put(cmd)
-        return EeCommandReply(seq=cmd.seq, accepted=True)
 
     def _on_reset(self, query: zenoh.Query) -> None:
         try:
@@ -312,12 +222,18 @@ class SimEndpoint:
         self._update_truth()
         self._publish_camera_info()
 
-    def _drain_cmds(self) -> None:
+    def _drain_cmds(self, of: set[str] | None = None) -> None:
+        """Drop queued commands (only those of the clients ``of``, if given: a new holder's stay)."""
+        keep = []
         while True:
             try:
-                self._cmds.get_nowait()
+                cmd = self._cmds.get_nowait()
             except queue.Empty:
-                return
+                break
+            if of is not None and cmd.client_id not in of:
+                keep.append(cmd)
+        for cmd in keep:
+            self._cmds.put(cmd)
 
     def _process_resets(self) -> bool:
         did = False
@@ -337,15 +253,9 @@ class SimEndpoint:
             did = True
 
     def _check_lease(self) -> None:
-        with self._lock:
-            lost = self._lease_lost
-            self._lease_lost = False
-            if (self.holder is not None and self.holder not in self._tokens
-                    and time.monotonic() - self._granted_at > self.cfg.lease_token_grace_s):
-                self.holder = None
-                lost = True
+        lost = self.guard.take_lease_lost()
         if lost:
-            self._drain_cmds()
+            self._drain_cmds(of=lost)
             if self.motion.moving:
                 self.motion.stop("lease lost")
 
@@ -405,13 +315,19 @@ class SimEndpoint:
                 self._heartbeat()
 
     def _wait_ack(self, tick: int) -> bool:
-        """Wait for ClockAck{tick >= n}; return True if a reset happened meanwhile (no physics then)."""
-        deadline = time.monotonic() + self.cfg.lockstep_timeout_s
+        """Wait for ClockAck{tick >= n}; return True if a reset happened meanwhile (no physics then).
+
+        While a client holds the lease the wait is ``lockstep_holder_timeout_s`` (long): a loaded
+        machine must not advance physics before the commanding client's command for this tick has
+        arrived. Without a holder, ``lockstep_timeout_s`` keeps an unattended sim ticking."""
+        start = time.monotonic()
         while not self._stop.is_set():
+            budget = (self.cfg.lockstep_holder_timeout_s if self.guard.holder is not None
+                      else self.cfg.lockstep_timeout_s)
             with self._ack:
                 if self._ack_tick >= tick:
                     return False
-                left = deadline - time.monotonic()
+                left = start + budget - time.monotonic()
                 if left <= 0:
                     self.counters["lockstep_timeouts"] += 1
                     return False
@@ -484,17 +400,12 @@ class SimEndpoint:
     def _publish_state(self) -> None:
         pos, vel = self.scene.tip_state()
         m = self.motion
-        with self._lock:
-            status, reason = m.status, m.reason
-            if self._refused_since_accept:
-                if m.moving:
-                    reason = f"refused: {self.refusal_reason}"
-                else:
-                    status, reason = "refused", self.refusal_reason
-            msg = EeState(stamp_s=self.scene.sim_time, position=[float(v) for v in pos],
-                          velocity=[float(v) for v in vel], command_seq=m.command_seq, last_accepted_seq=self.last_seq,
-                          last_accepted_sent_wall_s=self.last_sent_wall, status=status, reason=reason[:1000],
-                          holder=self.holder, refusals=self.refusals)
+        g = self.guard.view()
+        status, reason = g.overlay(m.status, m.reason)
+        msg = EeState(stamp_s=self.scene.sim_time, position=[float(v) for v in pos],
+                      velocity=[float(v) for v in vel], command_seq=m.command_seq, last_accepted_seq=g.last_seq,
+                      last_accepted_sent_wall_s=g.last_sent_wall_s, status=status, reason=reason[:1000],
+                      holder=g.holder, refusals=g.refusals)
         self.pub_state.put(msg.to_bytes())
 
     def _publish_camera_info(self) -> None:
@@ -516,7 +427,8 @@ class SimEndpoint:
     def _status(self) -> ComponentStatus:
         return ComponentStatus(component="endpoint", state="running" if self._ready.is_set() else "starting",
                                version=VERSION, pid=os.getpid(), uptime_s=time.monotonic() - self.started,
-                               counters=dict(self.counters), timing=dict(self.timing), detail=self.detail())
+                               counters={**self.counters, **self.guard.counters()}, timing=dict(self.timing),
+                               detail=self.detail())
 
     def _heartbeat(self) -> None:
         self._status_bytes = self._status().to_bytes()

@@ -10,6 +10,7 @@ import uuid
 from pathlib import Path
 
 from unopush.protocol import GoalResult, Keys, decode
+from unopush.service.supervisor import PERCEPTION_BINARY, TAGS_FILE
 from unopush.transport.aio import get_blocking
 from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
 
@@ -17,15 +18,17 @@ from tests.support.processes import ManagedProcess, unopush
 
 
 class ServiceStack:
-    def __init__(self, tmp: Path, *, object_name: str = "X", sim_args: tuple[str, ...] = ("--no-camera",
-                 "--truth-as-pose")):
+    def __init__(self, tmp: Path, *, object_name: str = "X", perception: bool = False):
         self.tmp = tmp
         self.endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
         self.keys = Keys(f"uno/t{uuid.uuid4().hex[:6]}")
         self.object_name = object_name
-        self.sim_args = sim_args
+        self.perception = perception
+        # without perception the sim skips rendering and publishes its true poses (fast)
+        self.sim_args = () if perception else ("--no-camera", "--truth-as-pose")
         self.router = None
         self.sim: ManagedProcess | None = None
+        self.sidecar: ManagedProcess | None = None
         self.service: ManagedProcess | None = None
         self.session = None
 
@@ -47,11 +50,14 @@ class ServiceStack:
         self.router = open_router(self.endpoint)
         self.session = open_session(ZenohConfig(connect=self.endpoint))
         self.start_sim()
+        if self.perception:
+            self.sidecar = ManagedProcess([str(PERCEPTION_BINARY), *self.common, "--tags", str(TAGS_FILE)],
+                                          name="uno-perception", ready_timeout_s=30).start()
         self.start_service()
         self.wait_ready()
         return self
 
-    def wait_ready(self, timeout_s: float = 30.0) -> dict:
+    def wait_ready(self, timeout_s: float = 60.0) -> dict:
         """Until the service sees an endpoint and an object pose."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
@@ -62,7 +68,7 @@ class ServiceStack:
         raise TimeoutError("service never saw the endpoint and a pose")
 
     def stop(self) -> None:
-        for proc in (self.service, self.sim):
+        for proc in (self.service, self.sidecar, self.sim):
             if proc is not None:
                 proc.stop()
         if self.session is not None:
@@ -98,11 +104,19 @@ class ServiceStack:
         return decode(GoalResult, replies[0])
 
     def reset(self, object_name: str | None = None, pose=(-0.02, -0.15, 0.0)) -> None:
-        """Put the object (back) where a 0.15 m circle anchored at it lies inside the workspace."""
-        req = {"schema": 1, "object": object_name or self.object_name, "pose": list(pose)}
+        """Put the object (back) where a 0.15 m circle anchored at it lies inside the workspace, and
+        wait until the service holds a pose of it there (perception needs a few frames after a jump)."""
+        name = object_name or self.object_name
+        req = {"schema": 1, "object": name, "pose": list(pose)}
         replies = self.get_json(self.keys.sim_reset, json.dumps(req).encode(), timeout_s=10.0)
         assert replies and replies[0]["ok"], replies
-        time.sleep(0.5)  # a fresh pose of the reset scene reaches the service
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline:
+            seen = (self.status("service") or {}).get("detail", {}).get("pose") or {}
+            if seen.get("object") == name and abs(seen["x"] - pose[0]) < 0.003 and abs(seen["y"] - pose[1]) < 0.003:
+                return
+            time.sleep(0.3)
+        raise TimeoutError(f"the service never saw {name} at {pose} after the reset")
 
     def truth(self) -> dict:
         replies = self.get_json(self.keys.sim_truth, timeout_s=2.0)
@@ -113,7 +127,7 @@ class ServiceStack:
         q: queue.Queue = queue.Queue()
         sub = self.session.declare_subscriber(self.keys.ee_state, lambda s: q.put(json.loads(s.payload.to_bytes())))
         try:
-            return q.get(timeout=5.0)
+            return q.get(timeout=15.0)
         finally:
             sub.undeclare()
 

@@ -8,7 +8,9 @@ from __future__ import annotations
 import json
 import math
 import signal
+import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +18,7 @@ from unopush.core.gp import PushModels
 from unopush.protocol import MAX_MESSAGE_BYTES
 
 from tests.service.stack import ServiceStack, goal
+from tests.support.processes import BIN
 
 pytestmark = pytest.mark.integration
 
@@ -65,16 +68,34 @@ def test_bad_goals_are_rejected_with_a_reason_and_change_nothing(stack, payload,
     assert status is not None and status["detail"]["active_goal"] is None
 
 
-def test_learned_model_tracks_a_circle(stack, learned):
+def test_learned_model_tracks_a_circle_from_the_cli(stack, learned):
     stack.reset()
-    g = goal(models={"source": "model", "name": learned}, online_update=True)
-    assert stack.send(g)["accepted"]
-    result = stack.wait_result(g["goal_id"], TRACK_TIMEOUT_S)
-    assert result.status == "succeeded", result.reason
-    assert result.mae_mm is not None and result.mae_mm < MAE_BOUND_MM, result
-    assert result.pose_source == "truth"
+    out = subprocess.run([str(BIN / "unopush"), "track", "circle", "--radius", "0.15", "--model", learned,
+                          *stack.common, "--json"], capture_output=True, text=True, timeout=TRACK_TIMEOUT_S)
+    assert out.returncode == 0, out.stdout + out.stderr
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert set(result) >= {"goal_id", "status", "mae_mm", "max_error_mm", "steps", "duration_s", "pose_source",
+                           "record"}
+    assert result["status"] == "succeeded"
+    assert result["mae_mm"] < MAE_BOUND_MM, result
+    assert result["pose_source"] == "truth"
     for name in ("run.mcap", "result.json", "path.png"):
-        assert (stack.tmp / "runs" / g["goal_id"] / name).exists(), name
+        assert (Path(result["record"]) / name).exists(), name
+
+
+def test_status_cli_answers_with_every_component(stack):
+    out = subprocess.run([str(BIN / "unopush"), "status", *stack.common, "--json"], capture_output=True, text=True,
+                         timeout=30)
+    assert out.returncode == 0, out.stderr
+    components = json.loads(out.stdout.strip().splitlines()[-1])["components"]
+    assert {"service", "endpoint"} <= set(components)
+    assert components["service"]["detail"]["clock"] == "lockstep"
+
+
+def test_status_cli_fails_without_a_service(router_endpoint):
+    out = subprocess.run([str(BIN / "unopush"), "status", "--connect", router_endpoint, "--prefix", "uno/none"],
+                         capture_output=True, text=True, timeout=30)
+    assert out.returncode == 3
 
 
 def test_second_goal_is_busy_and_cancel_stops_the_pusher(stack, learned):

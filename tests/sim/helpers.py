@@ -61,6 +61,24 @@ class SimClient:
         if self.auto_ack:
             self.s.put(self.keys.clock_ack, ClockAck(tick=c.tick, client_id=self.client_id).to_bytes())
 
+    def ack(self, tick: int) -> None:
+        self.s.put(self.keys.clock_ack, ClockAck(tick=tick, client_id=self.client_id).to_bytes())
+
+    def last_tick(self) -> int:
+        with self.lock:
+            return self.clocks[-1].tick if self.clocks else -1
+
+    def wait_clock(self, after_tick: int, timeout_s: float = 30.0) -> Clock:
+        """The first clock message with a tick above ``after_tick``."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            with self.lock:
+                for c in self.clocks:
+                    if c.tick > after_tick:
+                        return c
+            time.sleep(0.002)
+        raise TimeoutError(f"no clock tick after {after_tick}")
+
     def record_frames(self, camera: str = "top") -> None:
         def cb(sample: zenoh.Sample) -> None:
             hdr = decode(ImageHeader, sample.attachment.to_bytes())
@@ -85,12 +103,12 @@ class SimClient:
                                              LeaseRequest(client_id=self.client_id).to_bytes()))
 
     def command(self, kind: str, points=(), speed: float = 0.05, seq: int | None = None,
-                client_id: str | None = None) -> EeCommandReply:
+                client_id: str | None = None, tick: int | None = None) -> EeCommandReply:
         if seq is None:
             self.seq += 1
             seq = self.seq
         cmd = EeCommand(seq=seq, client_id=client_id or self.client_id, kind=kind, points=[list(p) for p in points],
-                        speed_mps=speed, sent_wall_s=time.time())
+                        speed_mps=speed, sent_wall_s=time.time(), tick=tick)
         return self.raw_command(cmd.to_bytes())
 
     def raw_command(self, payload: bytes) -> EeCommandReply:
@@ -124,6 +142,9 @@ class SimClient:
         return self.wait_state(lambda st: True, 10.0)
 
     def close(self) -> None:
+        if getattr(self, "_closed", False):
+            return
+        self._closed = True
         for sub in self._subs:
             sub.undeclare()
         if self.token is not None:

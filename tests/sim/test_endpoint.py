@@ -158,17 +158,33 @@ def test_camera_frames_tag_and_camera_info(client, mod_keys):
 
 
 def test_same_seed_gives_identical_truth(client):
+    """Lockstep driven explicitly: the command lands on a known tick, so two runs are bit-identical.
+
+    With auto-ack off the sim waits for our ack (up to ``lockstep_holder_timeout_s``, we hold the
+    lease) and takes no physics step: reset, wait for the first clock tick after it, send the command
+    tagged with that tick, ack it, then keep acking."""
     runs = []
     for _ in range(2):
-        assert client.reset(object="B", pose=[0.0, 0.0, 0.3], seed=7).ok
-        client.clear()
-        rep = client.command("path", [[-0.16, -0.05], [-0.02, 0.0]], speed=0.1)
-        assert rep.accepted
+        client.auto_ack = False
+        try:
+            time.sleep(0.3)  # the sim now waits for the ack of the last tick we received
+            parked = client.last_tick()
+            client.clear()  # nothing recorded from here on predates the reset below
+            assert client.reset(object="B", pose=[0.0, 0.0, 0.3], seed=7).ok
+            first = client.wait_clock(parked)
+            rep = client.command("path", [[-0.16, -0.05], [-0.02, 0.0]], speed=0.1, tick=first.tick)
+            assert rep.accepted, rep.reason
+            client.ack(first.tick)
+        finally:
+            client.auto_ack = True
+            client.ack(client.last_tick())
         client.wait_state(lambda s, q=rep.seq: s.command_seq == q and s.status == "done", 60)
         time.sleep(0.3)
         with client.lock:
-            t0 = client.truths[0].stamp_s
-            runs.append([(round(t.stamp_s - t0, 6), t.x, t.y, t.theta) for t in client.truths[:30]])
+            truths = [t for t in client.truths if t.stamp_s >= first.sim_time_s - 1e-9]
+        t0 = truths[0].stamp_s
+        runs.append([(round(t.stamp_s - t0, 6), t.x, t.y, t.theta) for t in truths[:30]])
+    assert len(runs[0]) == 30
     assert runs[0] == runs[1]
 
 

@@ -9,7 +9,7 @@ import time
 import uuid
 
 from unopush.client.common import EXIT_FAILED, EXIT_OK, EXIT_UNREACHABLE, Client, emit, error_of, fail
-from unopush.errors import ProtocolError
+from unopush.errors import ProtocolError, TransportError
 from unopush.protocol import Goal, GoalFeedback, GoalReply, GoalResult, ResultRequest, decode
 
 
@@ -61,6 +61,24 @@ def run_goal(client: Client, goal_dict: dict, *, timeout_s: float, quiet: bool) 
              f"\n  poses from {result.pose_source or '?'}; record {result.record}")
     emit(args, human, data)
     return EXIT_OK if result.status == "succeeded" else EXIT_FAILED
+
+
+def submit_and_wait(client: Client, goal_dict: dict, timeout_s: float) -> GoalResult | GoalReply:
+    """Send a goal and block until its result (or return the rejection). No printing."""
+    goal = decode(Goal, goal_dict)
+    replies = client.get(client.keys.goal_send, goal.to_bytes(), timeout_s=5.0)
+    if not replies:
+        raise TransportError(f"no service answered on {client.keys.goal_send}")
+    if err := error_of(replies[0]):
+        raise ProtocolError(err)
+    reply = decode(GoalReply, replies[0])
+    if not reply.accepted:
+        return reply
+    request = ResultRequest(goal_id=goal.goal_id, wait=True).to_bytes()
+    results = client.get(client.keys.goal_result_query, request, timeout_s=timeout_s)
+    if not results:
+        raise TransportError(f"no result for goal {goal.goal_id} within {timeout_s:.0f} s")
+    return decode(GoalResult, results[0])
 
 
 def _follow(client: Client, goal_id: str, events: queue.Queue, timeout_s: float, quiet: bool) -> GoalResult | None:

@@ -60,6 +60,10 @@ class ExecutionConfig:
     done_tol_m: float = 0.0003  # push length tolerance
     arc_step_rad: float = 0.05  # spacing of the points of a reposition arc
     clearance_m: float = 0.03  # reposition radius = min(R, largest contact radius seen + this)
+    # the pusher's reachable rectangle in the table frame ((xmin, xmax), (ymin, ymax)), m; None: unbounded
+    workspace: tuple[tuple[float, float], tuple[float, float]] | None = None
+    workspace_margin_m: float = 0.003  # keep pusher targets this far inside the workspace
+    max_reposition_ticks: int = 200  # a reposition that never arrives ends the control as a miss
 
 
 @dataclass
@@ -96,6 +100,37 @@ def _trim(start: np.ndarray, points: list[np.ndarray], length: float) -> np.ndar
         left -= seg
         cur = p
     return np.array(out) if out else start[None].copy()
+
+
+def _inside(cfg: ExecutionConfig, p: np.ndarray) -> bool:
+    if cfg.workspace is None:
+        return True
+    (x0, x1), (y0, y1), m = cfg.workspace[0], cfg.workspace[1], cfg.workspace_margin_m
+    return bool(x0 + m <= p[0] <= x1 - m and y0 + m <= p[1] <= y1 - m)
+
+
+def _clamp(cfg: ExecutionConfig, p: np.ndarray) -> np.ndarray:
+    if cfg.workspace is None:
+        return p
+    (x0, x1), (y0, y1), m = cfg.workspace[0], cfg.workspace[1], cfg.workspace_margin_m
+    return np.array([min(max(p[0], x0 + m), x1 - m), min(max(p[1], y0 + m), y1 - m)])
+
+
+def _enter_workspace(cfg: ExecutionConfig, start: np.ndarray, direction: np.ndarray, max_s: float) -> np.ndarray:
+    """The first point of the ray ``start + s * direction`` (0 <= s <= max_s) inside the workspace:
+    near its edges the approach begins further in along the push line instead of at an unreachable P."""
+    if _inside(cfg, start):
+        return start
+    (x0, x1), (y0, y1), m = cfg.workspace[0], cfg.workspace[1], cfg.workspace_margin_m
+    lo, hi = 0.0, max_s
+    for a, d, lo_b, hi_b in ((start[0], direction[0], x0 + m, x1 - m), (start[1], direction[1], y0 + m, y1 - m)):
+        if abs(d) < 1e-12:
+            if not lo_b <= a <= hi_b:
+                return start  # never enters: leave it to the miss/timeout logic
+            continue
+        s1, s2 = (lo_b - a) / d, (hi_b - a) / d
+        lo, hi = max(lo, min(s1, s2)), min(hi, max(s1, s2))
+    return start + direction * lo if lo <= hi else start
 
 
 class PushExecutor:
@@ -153,6 +188,7 @@ class PushExecutor:
                 self.smoothed = True
                 return True
         self.phase = "reposition"
+        self.reposition_ticks = 0
         return False
 
     def _begin_line(self, pose: np.ndarray, line_start: np.ndarray) -> None:
@@ -201,9 +237,16 @@ class PushExecutor:
             return ExecStep(pusher[None].copy(), 0.0, "done", None)
         if self.phase == "reposition":
             goal = self._line_start()
-            P = body_to_table_point(pose, goal)
+            P = _enter_workspace(c, body_to_table_point(pose, goal), body_to_table_dir(pose, push_direction(self.u)),
+                                 c.max_approach_m)
+            self.reposition_ticks += 1
+            if self.reposition_ticks > c.max_reposition_ticks:
+                return self._finish(pose, pusher, touched=False)
             if np.hypot(*(P - pusher)) > c.arrive_tol_m:
-                route = self._reposition_route(pose, pusher, goal)
+                route = self._reposition_route(pose, pusher, table_to_body_point(pose, P))
+                # route points beyond the workspace edge are skipped (clamping them would send the pusher
+                # back and forth along the edge); the start of the approach P is inside by construction
+                route = [q for q in route[:-1] if _inside(c, q)] + [_clamp(c, route[-1])]
                 path = _trim(pusher, route, c.travel_speed_mps * c.tick_s + c.lead_m)
                 return ExecStep(path, c.travel_speed_mps, "reposition")
             self._begin_line(pose, P)

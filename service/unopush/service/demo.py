@@ -24,6 +24,27 @@ from unopush.service.supervisor import UNOPUSH, Stack, StackConfig
 TRACK_START_POSE = ("-0.02", "-0.15", "0.0")
 
 
+def wait_for_pose(endpoint: str, prefix: str, object_name: str | None = None, timeout_s: float = 60.0) -> bool:
+    """Until the service reports an object pose (of ``object_name`` if given): perception needs
+    camera info and a few consistent frames after the scene changes."""
+    from unopush.protocol import Keys
+    from unopush.transport.aio import get_blocking
+    from unopush.transport.session import ZenohConfig, open_session
+
+    session = open_session(ZenohConfig(connect=endpoint))
+    try:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            for raw in get_blocking(session, Keys(prefix).status("service"), timeout_s=2.0):
+                pose = json.loads(raw).get("detail", {}).get("pose")
+                if pose and (object_name is None or pose.get("object") == object_name):
+                    return True
+            time.sleep(0.5)
+        return False
+    finally:
+        session.close()
+
+
 def _run(argv: list[str], timeout_s: float) -> tuple[int, str]:
     proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout_s)
     sys.stderr.write(proc.stderr[-2000:] if proc.returncode else "")
@@ -45,6 +66,9 @@ def main(argv: list[str]) -> int:
         stack.start()
         common = ["--connect", stack.endpoint, "--prefix", config.prefix]
         print(f"demo: stack up on {stack.endpoint} (perception: {stack.uses_perception})", flush=True)
+        if not wait_for_pose(stack.endpoint, config.prefix):
+            print("demo: the service never received an object pose", flush=True)
+            return 1
         print(f"demo: learning cylinder-x from {args.pushes} pushes on X ...", flush=True)
         code, out = _run([*UNOPUSH, "learn", *common, "--pushes", str(args.pushes), "--save", "cylinder-x",
                           "--json"], 1800)
@@ -57,12 +81,18 @@ def main(argv: list[str]) -> int:
         if code != 0:
             print(f"demo: reset failed: {out.strip()}", flush=True)
             return 1
-        time.sleep(1.0)  # let a fresh pose of the new object arrive
+        if not wait_for_pose(stack.endpoint, config.prefix, args.object):
+            print(f"demo: no pose of object {args.object} after the reset", flush=True)
+            return 1
+        time.sleep(2.0)  # a few more frames: the object has settled and its pose is steady
         print(f"demo: tracking the 0.15 m circle with object {args.object}, model cylinder-x, online update",
               flush=True)
-        code, out = _run([*UNOPUSH, "track", *common, "circle", "--radius", "0.15", "--model", "cylinder-x",
+        code, out = _run([*UNOPUSH, "track", "circle", *common, "--radius", "0.15", "--model", "cylinder-x",
                           "--json"], 1800)
-        last = out.strip().splitlines()[-1] if out.strip() else "{}"
+        if not out.strip():
+            print(f"demo: tracking gave no result (exit code {code})", flush=True)
+            return 1
+        last = out.strip().splitlines()[-1]
         result = json.loads(last)
         print(f"demo: result {last}", flush=True)
         if result.get("record"):

@@ -66,8 +66,11 @@ class EndpointClient:
             raise EndpointError(f"lease refused: {reply.reason or reply.holder}")
 
     async def release(self) -> None:
-        await self.az.get(self.keys.lease_release, LeaseRequest(client_id=self.client_id).to_bytes(),
-                          timeout_s=1.0)
+        try:
+            await self.az.get(self.keys.lease_release, LeaseRequest(client_id=self.client_id).to_bytes(),
+                              timeout_s=1.0)
+        except Exception:
+            pass
 
     async def command(self, kind: str, points: Sequence[Sequence[float]] = (), speed_mps: float = 0.05,
                       tick: int | None = None) -> EeCommandReply:
@@ -94,8 +97,14 @@ class EndpointClient:
         except Exception:
             pass
 
-    async def retract(self) -> None:
+    async def retract(self) -> int | None:
+        """Best effort: the seq of the accepted retract command, or None."""
         try:
-            await self.command("safe", speed_mps=0.05)
+            return (await self.command("safe", speed_mps=0.05)).seq
         except Exception:
-            pass
+            return None
+
+    def finished(self, seq: int) -> bool:
+        """Whether the endpoint reports command ``seq`` as no longer moving."""
+        state = self.state.value
+        return state is not None and state.command_seq == seq and state.status != "moving"

@@ -35,6 +35,8 @@ log = logging.getLogger(__name__)
 
 # how many consecutive lockstep ticks may come without a fresh pose before the goal aborts
 MAX_MISSED_POSES = 5
+# at most this many ticks (3 s at 20 Hz) are given to the final retract
+RETRACT_TICKS = 60
 
 
 @dataclass
@@ -100,7 +102,8 @@ class GoalRun:
         self.started = time.monotonic()
         self.task: asyncio.Task | None = None
         loop = ctx.config.loop
-        self.exec_cfg = dataclasses.replace(ExecutionConfig(), speed_mps=goal.speed_mps, tick_s=loop.tick_s)
+        self.exec_cfg = dataclasses.replace(ExecutionConfig(), speed_mps=goal.speed_mps, tick_s=loop.tick_s,
+                                            workspace=ctx.endpoint.workspace)
         self.mpc_cfg = dataclasses.replace(MPCConfig(), horizon=goal.mpc.horizon, samples=goal.mpc.samples)
         self.required_peers = ("endpoint",) + (("perception",) if ctx.peers.alive.get("perception") else ())
 
@@ -124,9 +127,9 @@ class GoalRun:
         mae_mm = max_mm = None
         status, reason, model_name = "succeeded", "", None
         self.record.log("/goal", goal.to_dict())
+        ticker: Ticker = ctx.make_ticker()
         try:
             await ctx.endpoint.acquire()
-            ticker: Ticker = ctx.make_ticker()
             models, model_name = await self._models(ticker, rng)
             if goal.reference is not None:
                 mae_mm, max_mm = await self._track(ticker, models, rng)
@@ -141,7 +144,8 @@ class GoalRun:
             status, reason = "aborted", f"internal error: {type(exc).__name__}: {exc}"
         finally:
             await ctx.endpoint.stop()
-            await ctx.endpoint.retract()
+            await self._retract(ticker)
+            await ctx.endpoint.release()
         self.state = status
         self.reason = reason
         timing = {
@@ -162,6 +166,20 @@ class GoalRun:
         ctx.az.put(ctx.keys.goal_result(goal.goal_id), result.to_bytes())
         self.done.set()
         log.info("goal %s %s %s mae=%s", goal.goal_id, status, reason, mae_mm)
+
+    async def _retract(self, ticker: Ticker) -> None:
+        """Retract the pusher and, in lockstep, keep the clock going until it is up (bounded)."""
+        seq = await self.ctx.endpoint.retract()
+        if seq is None:
+            return
+        for _ in range(RETRACT_TICKS):
+            try:
+                tick = await ticker.next()
+            except SafetyStop:  # the simulator is gone: nothing left to wait for
+                return
+            ticker.done(tick)
+            if self.ctx.endpoint.finished(seq):
+                return
 
     # -- phases ----------------------------------------------------------------------------------
     async def _models(self, ticker: Ticker, rng: np.random.Generator) -> tuple[PushModels, str | None]:
@@ -212,7 +230,7 @@ class GoalRun:
             raise SafetyStop("no object pose")
         return np.array([pose.x, pose.y, pose.theta])
 
-    async def _fresh_pose(self, tick, missed: int) -> tuple[ObjectPose | None, int]:
+    async def _fresh_pose(self, tick, missed: int) -> tuple[ObjectPose, int]:
         loop_cfg = self.ctx.config.loop
         poses = self.ctx.poses
         if tick.lockstep:
@@ -222,7 +240,7 @@ class GoalRun:
                 missed += 1
                 if missed > MAX_MISSED_POSES or poses.value is None:
                     raise SafetyStop(f"no pose for {missed} lockstep ticks (perception or sim stalled)")
-                return None, missed
+                return poses.value, missed  # reuse the newest pose for a few ticks
             return pose, 0
         current = poses.current
         if current is None or current.age_s > loop_cfg.pose_stale_s:
@@ -234,7 +252,6 @@ class GoalRun:
                      reference: trajectories.Reference | None = None) -> None:
         ctx, goal = self.ctx, self.goal
         missed = 0
-        last_pose: ObjectPose | None = None
         while True:
             lost = self.abort_reason or ctx.peers.lost(self.required_peers)
             if lost:
@@ -244,8 +261,6 @@ class GoalRun:
             tick = await ticker.next()
             try:
                 pose, missed = await self._fresh_pose(tick, missed)
-                pose = pose or last_pose
-                last_pose = pose
                 ee = ctx.endpoint.state.value
                 if ee is None:
                     raise SafetyStop("no end-effector state from the endpoint")

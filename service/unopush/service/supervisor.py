@@ -1,5 +1,8 @@
 """Start the whole stack as supervised children with prefixed logs; stop them all, leaving nothing.
 
+The endpoint is the PyBullet sim, or with ``franka_host`` the Franka bridge (then the service runs in
+wall-clock mode and poses come from the perception sidecar fed by a real camera endpoint).
+
 Each child runs in its own process group and prints ``READY ...`` when it serves; the supervisor
 starts them in dependency order (router → endpoint → perception → service), waits for each, and on
 stop sends SIGTERM to every group in reverse order (SIGKILL after a grace period).
@@ -36,6 +39,8 @@ class StackConfig:
     store_dir: Path = Path("models")
     runs_dir: Path = Path("runs")
     extra_sim_args: list[str] = field(default_factory=list)
+    franka_host: str | None = None       # set: the Franka bridge instead of the sim, service in wall-clock mode
+    franka_config: Path | None = None    # FrankaConfig JSON (docs/franka.md)
     ready_timeout_s: float = 90.0
 
 
@@ -98,7 +103,7 @@ class Stack:
     def uses_perception(self) -> bool:
         c = self.config
         if c.perception is None:
-            return PERCEPTION_BINARY.exists() and c.camera
+            return PERCEPTION_BINARY.exists() and (c.camera or c.franka_host is not None)
         return c.perception
 
     def _start(self, name: str, argv: list[str]) -> Child:
@@ -112,25 +117,41 @@ class Stack:
         common = ["--connect", self.endpoint, "--prefix", c.prefix]
         try:
             self._start("router", [*UNOPUSH, "router", "--listen", self.endpoint])
-            obj = ["--object-spec", c.object] if c.object.endswith(".json") else ["--object", c.object]
-            sim = [*UNOPUSH, "sim", *common, "--lockstep" if c.lockstep else "--realtime", *obj]
-            if not self.uses_perception:
-                sim.append("--truth-as-pose")
-            if not c.camera:
-                sim.append("--no-camera")
-            self._start("sim", sim + c.extra_sim_args)
+            if c.franka_host is not None:
+                self._start_franka(common)
+            else:
+                self._start_sim(common)
             if self.uses_perception:
                 if not PERCEPTION_BINARY.exists():
                     raise UnoPushError(f"perception sidecar not built: {PERCEPTION_BINARY} (run make cpp)")
                 self._start("perception", [str(PERCEPTION_BINARY), *common, "--tags", str(TAGS_FILE)])
             serve = [*UNOPUSH, "serve", *common, "--store", str(c.store_dir), "--runs", str(c.runs_dir)]
-            if c.lockstep:
+            if c.lockstep and c.franka_host is None:
                 serve.append("--lockstep")
             self._start("service", serve)
         except BaseException:
             self.stop()
             raise
         return self
+
+    def _start_franka(self, common: list[str]) -> None:
+        """The real robot: the Franka bridge. Object poses must come from perception fed by a camera
+        endpoint publishing camera/<cam>/image and camera/<cam>/info (docs/protocol.md), not started here."""
+        c = self.config
+        argv = [*UNOPUSH, "franka", "--host", str(c.franka_host), *common]
+        if c.franka_config is not None:
+            argv += ["--config", str(c.franka_config)]
+        self._start("franka", argv)
+
+    def _start_sim(self, common: list[str]) -> None:
+        c = self.config
+        obj = ["--object-spec", c.object] if c.object.endswith(".json") else ["--object", c.object]
+        sim = [*UNOPUSH, "sim", *common, "--lockstep" if c.lockstep else "--realtime", *obj]
+        if not self.uses_perception:
+            sim.append("--truth-as-pose")
+        if not c.camera:
+            sim.append("--no-camera")
+        self._start("sim", sim + c.extra_sim_args)
 
     def child(self, name: str) -> Child:
         return next(c for c in self.children if c.name == name)

@@ -1,4 +1,8 @@
-"""`unopush up`: the whole stack (router, sim endpoint, perception sidecar, service) until Ctrl-C."""
+"""`unopush up`: the whole stack (router, sim endpoint, perception sidecar, service) until Ctrl-C.
+
+`unopush up --franka HOST [--franka-config FILE]`: the Franka bridge instead of the sim, the service in
+wall-clock mode. The real camera endpoint (camera/<cam>/image + camera/<cam>/info, docs/protocol.md)
+is not started here: run it next to the stack."""
 
 from __future__ import annotations
 
@@ -16,6 +20,8 @@ def main(argv: list[str]) -> int:
     p.add_argument("--listen", default="tcp/127.0.0.1:7447", help="router endpoint")
     p.add_argument("--prefix", default="uno/panda")
     p.add_argument("--sim", action="store_true", default=True, help="PyBullet endpoint (the default)")
+    p.add_argument("--franka", metavar="HOST", help="the Franka bridge for the robot at HOST instead of the sim")
+    p.add_argument("--franka-config", help="FrankaConfig JSON file (docs/franka.md)")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True)
     mode.add_argument("--realtime", dest="lockstep", action="store_false")
@@ -26,7 +32,8 @@ def main(argv: list[str]) -> int:
     args = p.parse_args(argv)
     config = StackConfig(listen=args.listen, prefix=args.prefix, lockstep=args.lockstep, object=args.object,
                          perception=False if args.truth_as_pose else None, store_dir=Path(args.store),
-                         runs_dir=Path(args.runs))
+                         runs_dir=Path(args.runs), franka_host=args.franka,
+                         franka_config=Path(args.franka_config) if args.franka_config else None)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

@@ -127,16 +127,20 @@ class AsyncZenoh:
     def serve(self, key: str, handler: QueryHandler) -> None:
         """Answer queries on ``key`` with ``await handler(payload)``; a crash becomes an error reply."""
 
+        # a wildcard query (status/*) must be answered on our own concrete key
+        reply_key = None if "*" in key else key
+
         def callback(query: zenoh.Query) -> None:
             payload = None if query.payload is None else query.payload.to_bytes()
             try:
-                asyncio.run_coroutine_threadsafe(self._answer(query, payload, handler), self.loop)
+                asyncio.run_coroutine_threadsafe(self._answer(query, payload, handler, reply_key), self.loop)
             except RuntimeError:
                 query.drop()
 
         self._entities.append(self.session.declare_queryable(key, callback))
 
-    async def _answer(self, query: zenoh.Query, payload: bytes | None, handler: QueryHandler) -> None:
+    async def _answer(self, query: zenoh.Query, payload: bytes | None, handler: QueryHandler,
+                      reply_key: str | None) -> None:
         try:
             reply = await handler(payload)
         except ProtocolError as exc:
@@ -145,7 +149,7 @@ class AsyncZenoh:
             log.exception("handler for %s failed", query.key_expr)
             reply = ErrorReply(error=f"internal error: {type(exc).__name__}: {exc}"[:1000]).to_bytes()
         try:
-            query.reply(query.key_expr, reply, encoding=JSON_ENCODING)
+            query.reply(reply_key or query.key_expr, reply, encoding=JSON_ENCODING)
         finally:
             query.drop()
 

@@ -1,0 +1,130 @@
+"""`unopush study sim [--json] [--objects A,B,C,D] [--settings 1,2,3,4] [--N 10] [--Q 50] [--L 20]
+[--perception] [--radius 0.15]`: the paper's transfer study on the PyBullet simulation, end to end.
+
+Starts the whole stack (router, lockstep sim, service; the perception sidecar with ``--perception``,
+otherwise the sim's true poses and no rendering, which is much faster), learns a model on X from N
+random pushes, learns one on each target when settings #3/#4 are asked for, then for every object and
+setting puts the object at the same start pose and tracks the circle through the service:
+
+* #1 learned on X, transferred, no online update;   #2 learned on X, transferred, with update;
+* #3 learned on the target, no update;              #4 learned on the target, with update.
+
+Every run reports status (and the reason of a failure), MAE / max error (mm, tracking phase), steps
+and duration. The last stdout line is one JSON object ``{"study": "sim", "runs": [...], "summary":
+{...}}``; the summary gives per setting the completion count and the mean MAE over completed runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+import uuid
+
+from unopush.client.common import Client
+from unopush.client.goals import submit_and_wait
+from unopush.protocol import GoalResult
+from unopush.service.supervisor import Stack, StackConfig
+
+START_POSE = (-0.02, -0.15, 0.0)   # the anchored circle then lies in the middle of the workspace
+LEARN_POSE = (-0.02, 0.0, 0.0)
+SETTINGS = {1: ("X", False), 2: ("X", True), 3: ("target", False), 4: ("target", True)}
+
+
+def _reset(client: Client, obj: str, pose) -> None:
+    req = json.dumps({"schema": 1, "object": obj, "pose": list(pose)}).encode()
+    replies = client.get(client.keys.sim_reset, req, timeout_s=10.0)
+    if not replies or not json.loads(replies[0]).get("ok"):
+        raise RuntimeError(f"reset to {obj} failed: {replies}")
+    _wait_pose(client, obj, pose)
+
+
+def _wait_pose(client: Client, obj: str, pose, timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for raw in client.get(client.keys.status("service"), timeout_s=2.0):
+            seen = json.loads(raw).get("detail", {}).get("pose") or {}
+            if seen.get("object") == obj and abs(seen["x"] - pose[0]) < 0.003 and abs(seen["y"] - pose[1]) < 0.003:
+                return
+        time.sleep(0.3)
+    raise RuntimeError(f"the service never saw {obj} at {pose}")
+
+
+def _goal(reference, models: dict, update: bool, args) -> dict:
+    return {"schema": 1, "goal_id": f"study-{uuid.uuid4().hex[:8]}", "client_id": "study", "reference": reference,
+            "models": models, "online_update": update,
+            "mpc": {"horizon": args.L, "samples": args.Q, "seed": args.seed}}
+
+
+def _learn(client: Client, obj: str, name: str, args) -> None:
+    _reset(client, obj, LEARN_POSE)
+    result = submit_and_wait(client, _goal(None, {"source": "learn", "pushes": args.N, "save_as": name}, False, args),
+                             args.timeout)
+    if not isinstance(result, GoalResult) or result.status != "succeeded":
+        raise RuntimeError(f"learning on {obj} failed: {result}")
+
+
+def run(args) -> dict:
+    config = StackConfig(lockstep=True, object="X", perception=args.perception, camera=args.perception,
+                         store_dir=args.store, runs_dir=args.runs)
+    runs = []
+    with Stack(config, echo=args.verbose) as stack:
+        cli = argparse.Namespace(connect=stack.endpoint, prefix=config.prefix)
+        with Client(cli) as client:
+            _wait_pose(client, "X", (0.0, 0.0, 0.0))
+            _learn(client, "X", "study-X", args)
+            for obj in args.objects:
+                if any(SETTINGS[s][0] == "target" for s in args.settings):
+                    _learn(client, obj, f"study-{obj}", args)
+                for setting in args.settings:
+                    source, update = SETTINGS[setting]
+                    model = "study-X" if source == "X" else f"study-{obj}"
+                    _reset(client, obj, START_POSE)
+                    ref = {"kind": "circle", "radius_m": args.radius}
+                    res = submit_and_wait(client, _goal(ref, {"source": "model", "name": model}, update, args),
+                                          args.timeout)
+                    row = {"object": obj, "setting": setting, "model": model, "online_update": update}
+                    if isinstance(res, GoalResult):
+                        row.update(status=res.status, reason=res.reason, mae_mm=res.mae_mm,
+                                   max_error_mm=res.max_error_mm, steps=res.steps, duration_s=round(res.duration_s, 1),
+                                   pose_source=res.pose_source, record=res.record)
+                    else:
+                        row.update(status="rejected", reason=res.reason)
+                    runs.append(row)
+                    print(json.dumps(row), file=sys.stderr, flush=True)
+    summary = {}
+    for setting in args.settings:
+        rows = [r for r in runs if r["setting"] == setting]
+        done = [r["mae_mm"] for r in rows if r["status"] == "succeeded" and r["mae_mm"] is not None]
+        summary[f"#{setting}"] = {"completed": f"{len(done)}/{len(rows)}",
+                                  "mean_mae_mm": round(statistics.fmean(done), 3) if done else None}
+    return {"study": "sim", "N": args.N, "Q": args.Q, "L": args.L, "radius_m": args.radius,
+            "pose_source": "perception" if args.perception else "truth", "runs": runs, "summary": summary}
+
+
+def main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(prog="unopush study sim", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--objects", default="A,B,C,D", type=lambda s: [o for o in s.split(",") if o])
+    p.add_argument("--settings", default="1,2,3,4", type=lambda s: [int(v) for v in s.split(",") if v])
+    p.add_argument("--N", type=int, default=10, help="random pushes to learn from (default 10)")
+    p.add_argument("--Q", type=int, default=50)
+    p.add_argument("--L", type=int, default=20)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--radius", type=float, default=0.15)
+    p.add_argument("--perception", action="store_true", help="poses from the C++ sidecar on rendered frames")
+    p.add_argument("--timeout", type=float, default=900.0, help="s per goal")
+    p.add_argument("--store", default="runs/study-models")
+    p.add_argument("--runs", default="runs/study")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("-v", "--verbose", action="store_true", help="echo the children's logs")
+    args = p.parse_args(argv)
+    if any(s not in SETTINGS for s in args.settings):
+        p.error("settings are 1..4")
+    from pathlib import Path
+
+    args.store, args.runs = Path(args.store), Path(args.runs)
+    print(json.dumps(run(args)))
+    return 0

@@ -1,0 +1,181 @@
+"""The shared lease/command guard on its logic alone (no Zenoh, a fake clock)."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+from unopush.endpoint import CommandGuard, GuardLimits, Workspace
+from unopush.protocol import EeCommand, LeaseRequest
+
+GRACE_S = 2.0
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+@pytest.fixture
+def clock():
+    return FakeClock()
+
+
+@pytest.fixture
+def guard(clock):
+    lim = GuardLimits(workspace=Workspace(x=(-0.2, 0.2), y=(-0.3, 0.3)), speed_limit_mps=0.1,
+                      max_path_length_m=1.0, lease_token_grace_s=GRACE_S)
+    return CommandGuard(lim, clock=clock)
+
+
+def lease(client: str = "a") -> bytes:
+    return LeaseRequest(client_id=client).to_bytes()
+
+
+def cmd(seq: int, client: str = "a", kind: str = "path", points=((0.0, 0.0),), speed: float = 0.05,
+        sent: float | None = None) -> bytes:
+    return EeCommand(seq=seq, client_id=client, kind=kind, points=[list(p) for p in points], speed_mps=speed,
+                     sent_wall_s=sent).to_bytes()
+
+
+def held(guard: CommandGuard, client: str = "a") -> CommandGuard:
+    assert guard.acquire(lease(client)).granted
+    guard.token(client, alive=True)
+    return guard
+
+
+def test_acquire_free_same_and_other(guard):
+    r = guard.acquire(lease("a"))
+    assert r.granted and r.holder == "a"
+    assert guard.acquire(lease("a")).granted
+    r = guard.acquire(lease("b"))
+    assert not r.granted and r.reason == "held by a" and r.holder == "a"
+    assert "not valid" in guard.acquire(b"{").reason
+
+
+def test_release_only_by_holder_and_reports_loss(guard):
+    held(guard)
+    r = guard.release(lease("b"))
+    assert not r.granted and r.reason == "not the holder" and guard.holder == "a"
+    assert not guard.take_lease_lost()
+    assert guard.release(lease("a")).reason == "released"
+    assert guard.holder is None
+    assert guard.take_lease_lost() == {"a"} and not guard.take_lease_lost()  # once per loss
+
+
+def test_token_delete_of_holder_frees_lease(guard):
+    held(guard)
+    guard.token("b", alive=False)  # someone else's token: no effect
+    assert guard.holder == "a" and not guard.take_lease_lost()
+    guard.token("a", alive=False)
+    assert guard.holder is None and guard.take_lease_lost() == {"a"}
+
+
+def test_grace_period_for_a_new_holders_token(guard, clock):
+    assert guard.acquire(lease("a")).granted  # no token yet
+    clock.t += GRACE_S - 0.1
+    assert not guard.take_lease_lost() and guard.holder == "a"
+    clock.t += 0.2
+    assert guard.take_lease_lost() == {"a"} and guard.holder is None
+    assert guard.acquire(lease("b")).granted
+    guard.token("b", alive=True)
+    clock.t += 10 * GRACE_S
+    assert not guard.take_lease_lost() and guard.holder == "b"
+
+
+def test_accept_echo_and_seq_monotonic(guard):
+    held(guard)
+    got = []
+    r = guard.check(cmd(5, sent=12.5), on_accept=got.append)
+    assert r.accepted and r.seq == 5 and [c.seq for c in got] == [5]
+    v = guard.view()
+    assert (v.last_seq, v.last_sent_wall_s, v.holder) == (5, 12.5, "a")
+    for seq in (5, 4):
+        r = guard.check(cmd(seq), on_accept=got.append)
+        assert not r.accepted and r.reason == f"seq {seq} not after 5"
+    assert guard.check(cmd(6, kind="stop", points=())).accepted
+    assert len(got) == 1 and guard.counters() == {"commands": 2, "refusals": 2}
+
+
+def test_new_holder_starts_a_fresh_seq_history(guard):
+    held(guard)
+    assert guard.check(cmd(10)).accepted
+    guard.release(lease("a"))
+    held(guard, "b")
+    assert guard.check(cmd(1, client="b")).accepted
+
+
+@pytest.mark.parametrize("payload, reason", [
+    (cmd(1, points=((0.3, 0.0),)), "outside workspace on x"),
+    (cmd(1, points=((0.0, -0.31),)), "outside workspace on y"),
+    (cmd(1, speed=0.2), "speed 0.2 above limit 0.1"),
+    (cmd(1, speed=0.0), "speed must be positive"),
+    (cmd(1, points=()), "path needs at least one point"),
+    (cmd(1, points=((-0.2, -0.3), (0.2, -0.3), (0.2, 0.3), (-0.2, 0.3))), "path length 1.400 m above limit 1"),
+    (cmd(1, client="b"), "not the holder"),
+    (b"{not json", "not valid JSON"),
+    (b'{"schema": 1, "seq": 7, "client_id": "a", "kind": "path", "bogus": 1}', "bogus"),
+])
+def test_refusals_with_exact_reasons(guard, payload, reason):
+    held(guard)
+    got = []
+    r = guard.check(payload, on_accept=got.append)
+    assert not r.accepted and reason in r.reason, r.reason
+    assert not got and guard.refusals == 1
+    v = guard.view()
+    assert v.refused_since_accept and reason in v.refusal_reason and v.last_seq is None
+
+
+def test_malformed_reply_carries_seq_when_readable(guard):
+    held(guard)
+    assert guard.check(b'{"schema": 1, "seq": 7, "client_id": "a", "kind": "jump"}').seq == 7
+    assert guard.check(b"[]").seq == -1
+
+
+def test_no_holder_refuses(guard):
+    assert guard.check(cmd(1)).reason == "not the holder"
+
+
+def test_overlay_of_refusals_on_the_motion_status(guard):
+    held(guard)
+    assert guard.view().overlay("moving", "") == ("moving", "")
+    guard.check(cmd(1, speed=1.0))
+    v = guard.view()
+    assert v.overlay("moving", "") == ("moving", "refused: speed 1 above limit 0.1")
+    assert v.overlay("done", "") == ("refused", "speed 1 above limit 0.1")
+    guard.check(cmd(2))
+    assert guard.view().overlay("moving", "") == ("moving", "")
+
+
+def test_concurrent_checks_enqueue_in_seq_order(guard):
+    held(guard)
+    got: list[int] = []
+    payloads = [cmd(i) for i in range(1, 401)]
+    it = iter(payloads)
+    lock = threading.Lock()
+
+    def work() -> None:
+        while True:
+            with lock:
+                p = next(it, None)
+            if p is None:
+                return
+            guard.check(p, on_accept=lambda c: got.append(c.seq))
+
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert got == sorted(got) and len(got) + guard.refusals == 400
+
+
+def test_a_new_holder_is_not_confused_with_the_lost_one(guard):
+    held(guard)
+    guard.release(lease("a"))
+    held(guard, "b")  # before the endpoint thread looked
+    assert guard.check(cmd(1, client="b")).accepted
+    assert guard.take_lease_lost() == {"a"} and guard.holder == "b"
