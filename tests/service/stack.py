@@ -137,3 +137,43 @@ def goal(goal_id: str | None = None, **over) -> dict:
          "reference": {"kind": "circle", "radius_m": 0.15}, "models": {"source": "learn", "pushes": 10}}
     g.update(over)
     return g
+
+
+class AsyncGoalClient:
+    """The goal contract from asyncio, through the project's own Zenoh bridge (AsyncZenoh)."""
+
+    def __init__(self, stack: ServiceStack):
+        import asyncio
+
+        from unopush.transport.aio import AsyncZenoh
+
+        self.keys = stack.keys
+        self.az = AsyncZenoh(stack.session, asyncio.get_running_loop())
+
+    async def query(self, key: str, message: dict | bytes | None = None, timeout_s: float = 5.0) -> dict:
+        payload = message if isinstance(message, bytes | type(None)) else json.dumps(message).encode()
+        replies = await self.az.get(key, payload, timeout_s)
+        assert replies, f"nothing answered on {key}"
+        return json.loads(replies[0])
+
+    async def send(self, goal: dict | bytes) -> dict:
+        return await self.query(self.keys.goal_send, goal)
+
+    async def cancel(self, goal_id: str | None) -> dict:
+        return await self.query(self.keys.goal_cancel, {"schema": 1, "goal_id": goal_id}, timeout_s=10.0)
+
+    async def result(self, goal_id: str, timeout_s: float) -> GoalResult:
+        reply = await self.query(self.keys.goal_result_query, {"schema": 1, "goal_id": goal_id, "wait": True},
+                                 timeout_s)
+        return decode(GoalResult, reply)
+
+    def feedback(self, goal_id: str):
+        """An asyncio.Queue receiving the goal's feedback messages (dicts)."""
+        import asyncio
+
+        q: asyncio.Queue = asyncio.Queue()
+        self.az.subscribe(self.keys.goal_feedback(goal_id), lambda s: q.put_nowait(json.loads(s.payload.to_bytes())))
+        return q
+
+    def close(self) -> None:
+        self.az.close()

@@ -5,11 +5,11 @@ the goal while the service stays up, and a stored model survives a service resta
 
 from __future__ import annotations
 
+import asyncio
 import json
 import math
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +17,7 @@ import pytest
 from unopush.core.gp import PushModels
 from unopush.protocol import MAX_MESSAGE_BYTES
 
-from tests.service.stack import ServiceStack, goal
+from tests.service.stack import AsyncGoalClient, ServiceStack, goal
 from tests.support.processes import BIN
 
 pytestmark = pytest.mark.integration
@@ -59,13 +59,17 @@ def learned(stack):
     (json.dumps(goal("m1", models={"source": "model", "name": "nope"})).encode(), "unknown_model", "nope"),
     (json.dumps(goal("e1", reference={"kind": "waypoints", "points": []})).encode(), "invalid", "reference"),
 ])
-def test_bad_goals_are_rejected_with_a_reason_and_change_nothing(stack, payload, code, needle):
-    reply = stack.send(payload)
+async def test_bad_goals_are_rejected_with_a_reason_and_change_nothing(stack, payload, code, needle):
+    client = AsyncGoalClient(stack)
+    try:
+        reply = await client.send(payload)
+        status = await client.query(stack.keys.status("service"))
+    finally:
+        client.close()
     assert reply["accepted"] is False
     assert reply["code"] == code
     assert needle.lower() in reply["reason"].lower()
-    status = stack.status("service")
-    assert status is not None and status["detail"]["active_goal"] is None
+    assert status["detail"]["active_goal"] is None
 
 
 def test_learned_model_tracks_a_circle_from_the_cli(stack, learned):
@@ -98,19 +102,25 @@ def test_status_cli_fails_without_a_service(router_endpoint):
     assert out.returncode == 3
 
 
-def test_second_goal_is_busy_and_cancel_stops_the_pusher(stack, learned):
+async def test_feedback_flows_a_second_goal_is_busy_and_cancel_stops_the_pusher(stack, learned):
     stack.reset()
-    first = goal(models={"source": "model", "name": learned})
-    assert stack.send(first)["accepted"]
-    time.sleep(2.0)
-    second = stack.send(goal(models={"source": "model", "name": learned}))
-    assert second["accepted"] is False and second["code"] == "busy"
-    cancel = stack.get_json(stack.keys.goal_cancel, json.dumps({"schema": 1, "goal_id": first["goal_id"]}).encode(),
-                            timeout_s=10.0)
-    assert cancel and cancel[0]["cancelled"] == [first["goal_id"]]
-    result = stack.wait_result(first["goal_id"], 30.0)
+    client = AsyncGoalClient(stack)
+    try:
+        first = goal(models={"source": "model", "name": learned})
+        feedback = client.feedback(first["goal_id"])
+        assert (await client.send(first))["accepted"]
+        seen = [await asyncio.wait_for(feedback.get(), 10.0) for _ in range(20)]
+        assert [f["tick"] for f in seen] == sorted(f["tick"] for f in seen)
+        assert {f["state"] for f in seen} <= {"tracking"} and all(f["goal_id"] == first["goal_id"] for f in seen)
+        second = await client.send(goal(models={"source": "model", "name": learned}))
+        assert second["accepted"] is False and second["code"] == "busy"
+        cancel = await client.cancel(first["goal_id"])
+        assert cancel["cancelled"] == [first["goal_id"]]
+        result = await client.result(first["goal_id"], 30.0)
+    finally:
+        client.close()
     assert result.status == "canceled"
-    time.sleep(1.0)
+    await asyncio.sleep(1.0)
     speed = float(np.linalg.norm(stack.ee_state()["velocity"][:2]))
     assert speed < STOPPED_SPEED_MPS
 
@@ -129,18 +139,22 @@ def test_stored_model_survives_a_service_restart(stack, learned):
     assert learned in [m["name"] for m in index["models"]]
 
 
-def test_killing_the_sim_aborts_the_goal_and_the_service_stays_up(tmp_path):
+async def test_killing_the_sim_aborts_the_goal_and_the_service_stays_up(tmp_path):
     s = ServiceStack(tmp_path).start()
+    client = AsyncGoalClient(s)
     try:
         g = goal(reference=None, models={"source": "learn", "pushes": 10, "save_as": "never"})
-        reply = s.send(g)
+        reply = await client.send(g)
         assert reply["accepted"], reply
-        time.sleep(3.0)
+        await asyncio.sleep(3.0)
         s.sim.signal(signal.SIGKILL)
-        result = s.wait_result(g["goal_id"], 30.0)
+        result = await client.result(g["goal_id"], 30.0)
         assert result.status == "aborted"
         assert "endpoint" in result.reason or "clock" in result.reason
-        st = s.status("service")
-        assert st is not None and st["counters"]["aborted"] == 1
+        status = await client.query(s.keys.status("service"))
+        assert status["counters"]["aborted"] == 1
+        again = await client.send(goal(reference=None, models={"source": "learn", "pushes": 10, "save_as": "n2"}))
+        assert again["accepted"] is False and again["code"] == "not_ready"  # no endpoint: refused, still up
     finally:
+        client.close()
         s.stop()
