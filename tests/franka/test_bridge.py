@@ -2,7 +2,7 @@
 
 Tolerances come from measurements on a 2-core machine (franky-sim at 0.5-0.9x real time): path
 error p95 <= 0.1 mm and max 0.4-0.8 mm on a quiet machine (up to 9 mm during load spikes), height
-error <= 0.3 mm, speed within 8 % of the command (wall clock)."""
+error <= 0.3 mm, speed never above the command and, in wall-clock time, at least half of it."""
 
 from __future__ import annotations
 
@@ -25,7 +25,10 @@ PATH_P95_ATOL_M = 0.02
 PATH_MAX_ATOL_M = 0.03
 HEIGHT_ATOL_M = 0.001      # tip height above the table while pushing
 END_ATOL_M = 0.002         # "done": the tip is this close to the last point
-SPEED_RTOL = 0.25          # wall-clock speed vs the command (franky-sim is slower than real time)
+# wall-clock speed vs the command: never faster than commanded (safety), and not much slower —
+# franky-sim runs at 0.5–0.8x real time on 2 loaded cores, so its wall-clock speed lags
+SPEED_OVER_RTOL = 0.10
+SPEED_MIN_FRACTION = 0.5
 STILL_MPS = 0.002          # "stopped": speed below this
 STOP_BOUND_S = 1.5         # wall time from the stop cause to a still arm
 MOVE_TIMEOUT_S = 40.0
@@ -82,7 +85,7 @@ def test_path_is_followed_at_height_and_speed(client):
     print(f"\nTRACKING path_err_max_mm={max(errs) * 1e3:.2f} path_err_p95_mm={np.percentile(errs, 95) * 1e3:.2f} "
           f"height_err_max_mm={np.abs(pos[:, 2] - PUSH_HEIGHT_M).max() * 1e3:.2f} "
           f"wall_speed_mps={np.median(wall_speed[mid]):.4f} state_hz={len(states) / (stamps[-1] - stamps[0]):.1f}")
-    assert np.median(wall_speed[mid]) == pytest.approx(speed, rel=SPEED_RTOL)
+    assert speed * SPEED_MIN_FRACTION <= np.median(wall_speed[mid]) <= speed * (1 + SPEED_OVER_RTOL)
     assert done.last_accepted_seq == rep.seq and done.holder == "tester"
 
 
