@@ -34,3 +34,17 @@ def session(zenoh_config):
 def keys() -> Keys:
     # a fresh prefix per test keeps stray traffic of other tests out
     return Keys(f"uno/test{uuid.uuid4().hex[:8]}")
+
+
+@pytest.fixture(scope="module")
+def mod_router():
+    """One router per test module, for modules that share an expensive process (sim, franky-sim)."""
+    endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
+    router = open_router(endpoint)
+    yield endpoint
+    router.close()
+
+
+@pytest.fixture(scope="module")
+def mod_keys() -> Keys:
+    return Keys(f"uno/mod{uuid.uuid4().hex[:8]}")

@@ -10,11 +10,8 @@ import json
 import os
 import random
 import sys
-import uuid
 
 import pytest
-from unopush.protocol import Keys
-from unopush.transport.session import free_tcp_port, open_router
 
 from tests.sim.helpers import SimClient
 from tests.support.processes import ManagedProcess, unopush
@@ -24,19 +21,6 @@ from tests.support.processes import ManagedProcess, unopush
 TABLE_POSE = ("0.5", "0.0", "0.40", "0.0")
 PUSH_HEIGHT_M = 0.02
 SIM_READY_TIMEOUT_S = 90.0
-
-
-@pytest.fixture(scope="module")
-def mod_router():
-    endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
-    router = open_router(endpoint)
-    yield endpoint
-    router.close()
-
-
-@pytest.fixture(scope="module")
-def mod_keys() -> Keys:
-    return Keys(f"uno/frankatest{uuid.uuid4().hex[:8]}")
 
 
 @pytest.fixture(scope="module")
