@@ -1,5 +1,5 @@
 """`unopush study synthetic [--json] [--objects X,B] [--settings 1,2,3,4] [--Q 50] [--L 20]
-[--seeds 0,1,2] [--N 10] [--max-ticks 6000]`: closed-loop precision study on the SYNTHETIC push world.
+[--seeds 0,1,2] [--N 10] [--max-ticks 6000] [--recovery 1]`: closed-loop precision study on the SYNTHETIC push world.
 
 For every object, setting, Q, L and seed: explore N random pushes (Alg. 2) on the learning object,
 then track the circle r = 0.15 m (4 mm waypoints) anchored at the target object's start pose with
@@ -32,7 +32,13 @@ from unopush.core.session import Explorer, TickInput, Tracker, TrackerConfig
 from unopush.core.synthetic import BOX_B, CYLINDER_X, SyntheticObject, SyntheticPushWorld
 from unopush.core.trajectories import anchor_at, circle, tracking_errors
 
-OBJECTS: dict[str, SyntheticObject] = {"X": CYLINDER_X, "B": BOX_B}
+#: A and D are synthetic stand-ins of the sim's bowl (r = 0.08 m on a foot ring of radius 0.045 m) and
+#: sugar box lying flat (0.175 x 0.089 m); quasi-static, so only their geometry and limit surface
+OBJECTS: dict[str, SyntheticObject] = {
+    "X": CYLINDER_X, "B": BOX_B,
+    "A": SyntheticObject("disc", (0.08, 0.08), (0.0, 0.0), 0.045, "A"),
+    "D": SyntheticObject("box", (0.0875, 0.0445), (0.0, 0.0), 0.042, "D"),
+}
 #: setting -> (learn on the target?, online update?)
 SETTINGS: dict[int, tuple[bool, bool]] = {1: (False, False), 2: (False, True), 3: (True, False), 4: (True, True)}
 TICK_S = 0.05
@@ -55,12 +61,13 @@ def explore(obj: SyntheticObject, n: int, seed: int, exec_cfg: ExecutionConfig |
 
 
 def track(models: PushModels, obj: SyntheticObject, online: bool, seed: int, mpc: MPCConfig,
-          exec_cfg: ExecutionConfig | None = None, max_ticks: int = 6000, radius: float = 0.15) -> dict:
+          exec_cfg: ExecutionConfig | None = None, max_ticks: int = 6000, radius: float = 0.15,
+          tracker_cfg: TrackerConfig | None = None) -> dict:
     """Track the circle with a copy of ``models``; returns the run's record (errors in mm)."""
     world = SyntheticPushWorld(obj, rng=np.random.default_rng(seed + 200))
     ref = anchor_at(circle(radius), world.pose)
     tr = Tracker(models.copy(), ref, mpc, exec_cfg, online, np.random.default_rng(seed),
-                 cfg=TrackerConfig(max_ticks=max_ticks))
+                 cfg=replace(tracker_cfg or TrackerConfig(), max_ticks=max_ticks))
     pose, pusher = world.pose, world.pusher
     t0 = time.perf_counter()
     while True:
@@ -73,6 +80,7 @@ def track(models: PushModels, obj: SyntheticObject, online: bool, seed: int, mpc
     return {"completed": out.phase == "done", "failure": out.failure, "mae_mm": round(mae * 1e3, 3),
             "max_mm": round(mx * 1e3, 3), "ticks": tr.ticks, "pushes": tr.pushes_done,
             "smoothed": sum(o.smoothed for o in touched), "misses": len(tr.outcomes) - len(touched),
+            "recoveries": tr.recoveries,
             "progress": round(out.progress, 3), "wall_s": round(time.perf_counter() - t0, 2)}
 
 
@@ -86,7 +94,7 @@ def _arg(argv: list[str], name: str, default: str) -> str:
 
 def run_study(objects: list[str], settings: list[int], Qs: list[int], Ls: list[int], seeds: list[int],
               n: int = 10, max_ticks: int = 6000, mpc: MPCConfig | None = None,
-              exec_cfg: ExecutionConfig | None = None, log=None) -> dict:
+              exec_cfg: ExecutionConfig | None = None, log=None, tracker_cfg: TrackerConfig | None = None) -> dict:
     base = mpc or MPCConfig()
     runs = []
     learned: dict[tuple[str, int], PushModels] = {}
@@ -102,7 +110,7 @@ def run_study(objects: list[str], settings: list[int], Qs: list[int], Ls: list[i
                 for Q in Qs:
                     for L in Ls:
                         rec = track(learned[key], obj, online, seed, replace(base, samples=Q, horizon=L),
-                                    exec_cfg, max_ticks)
+                                    exec_cfg, max_ticks, tracker_cfg=tracker_cfg)
                         rec = {"object": name, "setting": st, "Q": Q, "L": L, "seed": seed, **rec}
                         runs.append(rec)
                         if log is not None:
@@ -123,8 +131,13 @@ def run_study(objects: list[str], settings: list[int], Qs: list[int], Ls: list[i
 
 
 def main(argv: list[str]) -> int:
+    if argv and argv[0] == "sim":
+        from unopush.bench import study_sim
+
+        return study_sim.main(argv[1:])
     if not argv or argv[0] != "synthetic":
-        print("usage: unopush study synthetic [--json] [--objects X,B] [--settings 1,2,3,4] [--Q 50] "
+        print("usage: unopush study sim [--help] | "
+              "unopush study synthetic [--json] [--objects X,B] [--settings 1,2,3,4] [--Q 50] "
               "[--L 20] [--seeds 0,1,2] [--N 10] [--max-ticks 6000]", file=sys.stderr)
         return 2
     argv = argv[1:]
@@ -145,7 +158,10 @@ def main(argv: list[str]) -> int:
 
     res = run_study(objects, settings, _ints(_arg(argv, "--Q", "50")), _ints(_arg(argv, "--L", "20")),
                     _ints(_arg(argv, "--seeds", "0,1,2")), int(_arg(argv, "--N", "10")),
-                    int(_arg(argv, "--max-ticks", "6000")), log=log)
+                    int(_arg(argv, "--max-ticks", "6000")), log=log,
+                    tracker_cfg=replace(TrackerConfig(), recovery_controls=int(_arg(argv, "--recovery", "1")),
+                                        update_epsilon=float(_arg(argv, "--epsilon", "nan"))
+                                        if "--epsilon" in argv else TrackerConfig().update_epsilon))
     print(json.dumps(res))
     return 0
 

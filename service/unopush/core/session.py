@@ -107,6 +107,17 @@ class TrackerConfig:
     max_no_contact: int = 5
     max_ticks: int = 20000
     window: int = 30
+    # run-away recovery (deviation, docs/algorithm.md): when the error at the end of a push exceeds
+    # recovery_error_m and grew over the last recovery_growth pushes (or exceeds recovery_hard_m),
+    # the next recovery_controls controls are chosen and executed without the smoothness
+    # constraints (no u_prev: no max_change clip, no switch cost, no previous-control candidate,
+    # normal execution with a reposition). 0 controls disables it.
+    recovery_error_m: float = 0.005
+    recovery_growth: int = 2
+    recovery_hard_m: float = 0.010
+    recovery_controls: int = 1
+    # epsilon of Alg. 3 for the online update (rad); None keeps the data set's own (0.05)
+    update_epsilon: float | None = 0.15
 
 
 class Tracker:
@@ -132,6 +143,8 @@ class Tracker:
         self.rng = rng if rng is not None else np.random.default_rng()
         self.dataset = dataset if dataset is not None else models.dataset.copy()
         self.cfg = cfg or TrackerConfig()
+        if self.cfg.update_epsilon is not None:
+            self.dataset.epsilon = float(self.cfg.update_epsilon)
         self.progress_index = 0
         self.pushes_done = 0
         self.no_contact = 0
@@ -143,6 +156,9 @@ class Tracker:
         self.failure: str | None = None
         self.error_m = 0.0
         self.mpc_result = None
+        self._push_errors: list[float] = []  # error (m) at the end of each touched push
+        self._relax = 0  # controls left to choose without the smoothness constraints
+        self.recoveries = 0
 
     def _out(self, path, speed) -> TickOutput:
         M = len(self.ref)
@@ -182,9 +198,13 @@ class Tracker:
             if self.no_contact >= c.max_no_contact:
                 return self._fail(f"no contact for {self.no_contact} pushes", inp.pusher_xy)
         if not self.exec.busy:
+            u_prev = self.last_u
+            if self._relax > 0:
+                self._relax -= 1
+                u_prev = None
             self.mpc_result = mpc_control(pose, self.ref, self.progress_index, self.models, self.mpc_cfg,
-                                          self.rng, self._prepared, self.last_u)
-            self.exec.start(self.mpc_result.control, pose, inp.pusher_xy, self.last_u)
+                                          self.rng, self._prepared, u_prev)
+            self.exec.start(self.mpc_result.control, pose, inp.pusher_xy, u_prev)
             step = self.exec.tick(pose, inp.pusher_xy)
         return self._out(step.path, step.speed_mps)
 
@@ -197,6 +217,21 @@ class Tracker:
         self.no_contact = 0
         self.pushes_done += 1
         self.last_u = o.u.copy()
+        self._check_runaway()
         if self.online_update:
             self.dataset.add(o.u, o.motion)
             self.models.refit(self.dataset)
+
+    def _check_runaway(self) -> None:
+        """Arm the recovery (see ``TrackerConfig``) from the error at the end of this push."""
+        c = self.cfg
+        if c.recovery_controls <= 0:
+            return
+        e = self._push_errors
+        e.append(self.error_m)
+        k = max(int(c.recovery_growth), 1)
+        growing = len(e) > k and all(e[-i] > e[-i - 1] for i in range(1, k + 1))
+        if e[-1] > c.recovery_hard_m or (e[-1] > c.recovery_error_m and growing):
+            self._relax = c.recovery_controls
+            self.recoveries += 1
+            e.clear()
