@@ -107,5 +107,5 @@ def _progress(fb: GoalFeedback) -> None:
     filled = int(round(fb.progress * width))
     bar = "#" * filled + "-" * (width - filled)
     sys.stderr.write(f"\r{fb.state:<10} [{bar}] {fb.progress * 100:5.1f}%  pushes {fb.pushes:4d}  "
-                     f"error {fb.error_mm:6.2f} mm ")
+                     f"error {fb.error_mm:6.2f} mm  MAE {fb.mae_mm:5.2f} mm ")
     sys.stderr.flush()

@@ -95,6 +95,8 @@ class GoalRun:
         self.ticks = 0
         self.compute_ms: list[float] = []
         self.pose_age_ms: list[float] = []
+        self._error_sum_m = 0.0  # running MAE for feedback (distance to the reference per tracking tick)
+        self._error_n = 0
         self._reoptimising: asyncio.Future | None = None
         self._reoptimised = 0
         self.reoptimisations = 0
@@ -287,12 +289,15 @@ class GoalRun:
     def _feedback(self, tick, pose: ObjectPose, out: TickOutput) -> None:
         if self.state == "tracking":
             self.record.actual_xy.append((pose.x, pose.y))
+            self._error_sum_m += float(out.error_m)
+            self._error_n += 1
         self.record.log("/object_pose", pose.to_dict())
         self.record.log("/command", {"tick": tick.index, "path": np.asarray(out.path).round(5).tolist(),
                                      "speed_mps": out.speed_mps, "phase": out.phase})
         fb = GoalFeedback(goal_id=self.goal.goal_id, state=self.state, tick=tick.index, pushes=out.pushes_done,
                           progress=float(out.progress), error_mm=float(out.error_m) * 1e3,
-                          mae_mm=0.0, pose=[pose.x, pose.y, pose.theta], compute_ms=self.compute_ms[-1])
+                          mae_mm=self._error_sum_m / max(self._error_n, 1) * 1e3, pose=[pose.x, pose.y, pose.theta],
+                          compute_ms=self.compute_ms[-1])
         self.record.log("/feedback", fb.to_dict())
         self.ctx.az.put(self.ctx.keys.goal_feedback(self.goal.goal_id), fb.to_bytes())
 
