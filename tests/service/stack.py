@@ -18,12 +18,13 @@ from tests.support.processes import ManagedProcess, unopush
 
 
 class ServiceStack:
-    def __init__(self, tmp: Path, *, object_name: str = "X", perception: bool = False):
+    def __init__(self, tmp: Path, *, object_name: str = "X", perception: bool = False, lockstep: bool = True):
         self.tmp = tmp
         self.endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
         self.keys = Keys(f"uno/t{uuid.uuid4().hex[:6]}")
         self.object_name = object_name
         self.perception = perception
+        self.clock_args = ("--lockstep",) if lockstep else ()
         # without perception the sim skips rendering and publishes its true poses (fast)
         self.sim_args = () if perception else ("--no-camera", "--truth-as-pose")
         self.router = None
@@ -37,12 +38,13 @@ class ServiceStack:
         return ["--connect", self.endpoint, "--prefix", self.keys.prefix]
 
     def start_sim(self) -> ManagedProcess:
-        self.sim = unopush("sim", *self.common, "--lockstep", "--object", self.object_name, *self.sim_args,
+        mode = "--lockstep" if self.clock_args else "--realtime"
+        self.sim = unopush("sim", *self.common, mode, "--object", self.object_name, *self.sim_args,
                            name="sim").start()
         return self.sim
 
     def start_service(self) -> ManagedProcess:
-        self.service = unopush("serve", *self.common, "--lockstep", "--store", str(self.tmp / "models"),
+        self.service = unopush("serve", *self.common, *self.clock_args, "--store", str(self.tmp / "models"),
                                "--runs", str(self.tmp / "runs"), name="service").start()
         return self.service
 

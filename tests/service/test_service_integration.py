@@ -10,6 +10,7 @@ import json
 import math
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,7 @@ MAE_BOUND_MM = 5.0          # circle r = 0.15 m, true poses, model learned on th
 LEARN_TIMEOUT_S = 300.0
 TRACK_TIMEOUT_S = 400.0
 STOPPED_SPEED_MPS = 0.002   # "the pusher stopped": tip speed below 2 mm/s
+MAX_SAFETY_REACTION_S = 3.0  # a frozen endpoint ends the goal within this (rules fire at 0.3-1 s, + retract)
 
 
 @pytest.fixture(scope="module")
@@ -155,6 +157,36 @@ async def test_killing_the_sim_aborts_the_goal_and_the_service_stays_up(tmp_path
         assert status["counters"]["aborted"] == 1
         again = await client.send(goal(reference=None, models={"source": "learn", "pushes": 10, "save_as": "n2"}))
         assert again["accepted"] is False and again["code"] == "not_ready"  # no endpoint: refused, still up
+    finally:
+        client.close()
+        s.stop()
+
+
+async def test_realtime_goal_aborts_when_poses_go_stale(tmp_path):
+    """Wall-clock mode: freezing the sim (SIGSTOP) stops the poses; the goal aborts at once with the
+    reason and the pusher is commanded to stop; the service stays up."""
+    s = ServiceStack(tmp_path, lockstep=False).start()
+    client = AsyncGoalClient(s)
+    try:
+        g = goal(reference=None, models={"source": "learn", "pushes": 10, "save_as": "rt"})
+        feedback = client.feedback(g["goal_id"])
+        assert (await client.send(g))["accepted"]
+        first = await asyncio.wait_for(feedback.get(), 10.0)
+        assert first["state"] == "exploring"
+        s.sim.signal(signal.SIGSTOP)
+        frozen = time.monotonic()
+        try:
+            result = await client.result(g["goal_id"], 20.0)
+            reaction_s = time.monotonic() - frozen
+        finally:
+            s.sim.signal(signal.SIGCONT)
+        assert result.status == "aborted"
+        # whichever safety rule fires first: stale poses (0.3 s), an unanswered command (1 s), or the
+        # endpoint's liveliness lease (~0.75 s)
+        assert any(w in result.reason for w in ("stale", "did not answer", "disappeared")), result.reason
+        assert reaction_s < MAX_SAFETY_REACTION_S, reaction_s
+        status = await client.query(s.keys.status("service"))
+        assert status["state"] == "idle"
     finally:
         client.close()
         s.stop()
