@@ -190,3 +190,20 @@ async def test_realtime_goal_aborts_when_poses_go_stale(tmp_path):
     finally:
         client.close()
         s.stop()
+
+
+def test_models_cli_lists_shows_and_refuses_unknown(stack, learned):
+    def run(*args):
+        return subprocess.run([str(BIN / "unopush"), "models", *args, *stack.common, "--json"], capture_output=True,
+                              text=True, timeout=30)
+
+    listed = run("list")
+    assert listed.returncode == 0, listed.stderr
+    assert learned in [m["name"] for m in json.loads(listed.stdout.strip().splitlines()[-1])["models"]]
+    shown = run("show", learned)
+    assert shown.returncode == 0, shown.stderr
+    detail = json.loads(shown.stdout.strip().splitlines()[-1])
+    assert detail["summary"]["pushes"] == 10 and detail["summary"]["checksum"].startswith("sha256:")
+    assert detail["model"]["format"] == "unopush.models/1"
+    missing = run("rm", "no-such-model")
+    assert missing.returncode == 1
