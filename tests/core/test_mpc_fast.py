@@ -3,7 +3,8 @@
 * ``gp.predict_columns`` (all output columns in one matmul / exp / batched matmul, scales folded)
   == the per-column kernel computation == scikit-learn ``predict`` (atol 1e-9).
 * ``mpc_control`` == ``reference_mpc_control`` below (the previous implementation, kept verbatim:
-  per-step (Q, 3) arrays, clipped windows, hypot distances) on seeded inputs and several configs.
+  per-step (Q, 3) arrays, clipped windows, hypot distances) on seeded inputs and several configs;
+  with ``later_perturb_scale == 0`` ``mpc_control`` draws only the step-0 perturbations it uses.
 """
 
 import numpy as np
@@ -120,7 +121,14 @@ def test_mpc_equals_reference(models, kw):
         assert b.target_index == a.target_index
         assert np.allclose(b.costs, a.costs, atol=1e-10, rtol=0)
         assert np.allclose(b.best_rollout, a.best_rollout, atol=1e-10, rtol=0)
-        assert rng_a.bit_generator.state == rng_b.bit_generator.state  # same random stream
+        if cfg.later_perturb_scale == 0.0:
+            # only step 0's perturbations are drawn: the first Q*3 normals of the reference's
+            # (L, Q, 3) draw (so the results above match); the stream advances by exactly those
+            used = np.random.default_rng(seed)
+            used.standard_normal(size=(cfg.samples, 3))
+            assert rng_b.bit_generator.state == used.bit_generator.state
+        else:
+            assert rng_a.bit_generator.state == rng_b.bit_generator.state  # same random stream
         c = mpc_control(pose, ref, j, generic, cfg, np.random.default_rng(seed), prepared, u_prev)
         assert np.allclose(c.control, a.control, atol=1e-12, rtol=0)
         assert np.allclose(c.costs, a.costs, atol=1e-10, rtol=0)

@@ -159,9 +159,19 @@ def main(argv: list[str]) -> int:
     res = run_study(objects, settings, _ints(_arg(argv, "--Q", "50")), _ints(_arg(argv, "--L", "20")),
                     _ints(_arg(argv, "--seeds", "0,1,2")), int(_arg(argv, "--N", "10")),
                     int(_arg(argv, "--max-ticks", "6000")), log=log,
-                    tracker_cfg=replace(TrackerConfig(), recovery_controls=int(_arg(argv, "--recovery", "1")),
+                    tracker_cfg=replace(TrackerConfig(),
                                         update_epsilon=float(_arg(argv, "--epsilon", "nan"))
-                                        if "--epsilon" in argv else TrackerConfig().update_epsilon))
+                                        if "--epsilon" in argv else TrackerConfig().update_epsilon,
+                                        forget_after=int(_arg(argv, "--forget-after",
+                                                              str(TrackerConfig().forget_after))),
+                                        forget_radius=float(_arg(argv, "--forget-radius",
+                                                                 str(TrackerConfig().forget_radius))),
+                                        far_lookahead=int(_arg(argv, "--far-lookahead",
+                                                               str(TrackerConfig().far_lookahead))),
+                                        far_error_m=float(_arg(argv, "--far-error",
+                                                               str(TrackerConfig().far_error_m))),
+                                        recovery_controls=int(_arg(argv, "--recovery",
+                                                                   str(TrackerConfig().recovery_controls)))))
     print(json.dumps(res))
     return 0
 

@@ -23,6 +23,7 @@ class PushDataset:
         self.epsilon = float(epsilon)
         self._u = np.zeros((0, 2))
         self._g = np.zeros((0, 3))
+        self._own = np.zeros(0, bool)  # added with ``add`` (the target's own data) vs transferred/explored
 
     @property
     def controls(self) -> np.ndarray:
@@ -33,6 +34,15 @@ class PushDataset:
     def motions(self) -> np.ndarray:
         """``(N, 3)`` body-frame motions (m, m, rad)."""
         return self._g
+
+    @property
+    def own(self) -> np.ndarray:
+        """``(N,)`` True for samples added with ``add`` (online update) since the copy/creation."""
+        return self._own
+
+    def mark_transferred(self) -> None:
+        """Treat every stored sample as transferred (not the target's own)."""
+        self._own = np.zeros(len(self._u), bool)
 
     def __len__(self) -> int:
         return len(self._u)
@@ -50,19 +60,29 @@ class PushDataset:
         u, g = self._check(u, g)
         self._u = np.vstack([self._u, u])
         self._g = np.vstack([self._g, g])
+        self._own = np.append(self._own, False)
 
-    def add(self, u, g) -> int:
-        """Alg. 3: remove samples with ``||u - u_i|| < epsilon``, then append; returns how many went."""
+    def add(self, u, g, foreign_radius: float | None = None) -> int:
+        """Alg. 3: remove samples with ``||u - u_i|| < epsilon``, then append; returns how many went.
+        With ``foreign_radius`` the samples not added by ``add`` (transferred/explored) are removed
+        within ``max(epsilon, foreign_radius)`` instead (a forgetting rule, docs/algorithm.md)."""
         u, g = self._check(u, g)
-        keep = control_distance(self._u, u) >= self.epsilon if len(self) else np.zeros(0, bool)
+        if len(self):
+            d = control_distance(self._u, u)
+            keep = d >= self.epsilon
+            if foreign_radius is not None:
+                keep &= self._own | (d >= foreign_radius)
+        else:
+            keep = np.zeros(0, bool)
         removed = int(len(self) - keep.sum())
-        self._u, self._g = self._u[keep], self._g[keep]
+        self._u, self._g, self._own = self._u[keep], self._g[keep], self._own[keep]
         self.append(u, g)
+        self._own[-1] = True
         return removed
 
     def copy(self) -> PushDataset:
         out = PushDataset(self.epsilon)
-        out._u, out._g = self._u.copy(), self._g.copy()
+        out._u, out._g, out._own = self._u.copy(), self._g.copy(), self._own.copy()
         return out
 
     def to_dict(self) -> dict:
@@ -79,5 +99,5 @@ class PushDataset:
             raise ModelError(f"bad data set: {exc}") from exc
         if len(u) != len(g):
             raise ModelError(f"data set has {len(u)} controls but {len(g)} motions")
-        out._u, out._g = u, g
+        out._u, out._g, out._own = u, g, np.zeros(len(u), bool)
         return out

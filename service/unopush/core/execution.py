@@ -222,11 +222,38 @@ class PushExecutor:
             R = rb  # already outside: keep the current radius
         goal_phi = math.atan2(goal_body[1], goal_body[0])
         dphi = float(wrap_angle(goal_phi - phi))
-        n = int(abs(dphi) // c.arc_step_rad) + 1
-        for a in phi + dphi * np.arange(1, n + 1) / n:  # along the circle, the shorter way
-            pts.append(np.array([R * math.cos(a), R * math.sin(a)]))
-        pts.append(goal_body)
-        return [body_to_table_point(pose, p) for p in pts]
+        arc = self._arc(pose, phi, dphi, R)
+        if c.workspace is not None and abs(dphi) > 1e-9 and not all(_inside(c, q) for q in arc):
+            # the shorter way leaves the workspace (its points would be skipped and the pusher would cut
+            # through the object, dragging it: sim B/C/D run-aways at the table edge): go the other way
+            # round if that one stays inside; else pull the outside points radially in toward the
+            # object, not closer than the largest contact radius seen + 0.01 m
+            other = self._arc(pose, phi, dphi - math.copysign(2 * math.pi, dphi), R)
+            if all(_inside(c, q) for q in other):
+                arc = other
+            elif self.contact_radius_max > 0.0:
+                arc = [self._pull_in(pose, q, self.contact_radius_max + 0.01) for q in arc]
+        return [body_to_table_point(pose, p) for p in pts] + arc + [body_to_table_point(pose, goal_body)]
+
+    def _pull_in(self, pose: np.ndarray, q: np.ndarray, r_min: float) -> np.ndarray:
+        """q moved radially toward the object centre until inside the workspace (not below r_min)."""
+        if _inside(self.cfg, q):
+            return q
+        v = q - pose[:2]
+        r = float(np.hypot(*v))
+        if r <= r_min:
+            return q
+        for f in np.linspace(1.0, r_min / r, 12)[1:]:
+            p = pose[:2] + v * f
+            if _inside(self.cfg, p):
+                return p
+        return pose[:2] + v * (r_min / r)
+
+    def _arc(self, pose: np.ndarray, phi: float, dphi: float, R: float) -> list[np.ndarray]:
+        """Table-frame points along the circle of radius R from angle phi by dphi (body frame)."""
+        n = int(abs(dphi) // self.cfg.arc_step_rad) + 1
+        return [body_to_table_point(pose, np.array([R * math.cos(a), R * math.sin(a)]))
+                for a in phi + dphi * np.arange(1, n + 1) / n]
 
     def tick(self, object_pose_xyt, pusher_xy) -> ExecStep:
         """Advance with the latest observation; returns the path for the next tick."""

@@ -173,6 +173,25 @@ def _windows(prepared, width: int, lookahead: int, angles: bool):
     return out
 
 
+_KERNEL_CACHE: dict = {}
+
+
+def _inverse_rows(kern):
+    """``(WTi, WTi[:, :5], wi)``: the inverse kernel columns permuted to the rows ``[gx, gy, gx^2,
+    gy^2, 1, gt, gt^2]`` (contiguous; cached per ``RolloutKernels`` identity, kept alive by the
+    cache entry; a refit builds a new ``RolloutKernels``)."""
+    hit = _KERNEL_CACHE.get(id(kern))
+    if hit is not None and hit[0] is kern:
+        return hit[1]
+    WTi, wi = kern.inverse
+    WTi = np.ascontiguousarray(WTi[:, [0, 1, 3, 4, 6, 2, 5]])
+    out = (WTi, np.ascontiguousarray(WTi[:, :5]), wi)
+    if len(_KERNEL_CACHE) >= 8:
+        _KERNEL_CACHE.clear()
+    _KERNEL_CACHE[id(kern)] = (kern, out)
+    return out
+
+
 def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, cfg: MPCConfig,
                 rng: np.random.Generator, prepared=None, u_prev=None) -> MPCResult:
     """Alg. 4: choose the first control of the best of Q sampled rollouts of length L.
@@ -203,16 +222,18 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
     aw = cfg.angle_weight
     W, la = max(int(cfg.rollout_window), 1), max(int(cfg.lookahead), 0)
     xy_target, wxy, wt, t_target = _windows(prepared, W, la, bool(aw))
-    # all perturbations at once: (L, Q, 3), rollout 0 unperturbed if include_greedy
-    # (standard_normal == normal(0, 1) bit for bit, same stream, less overhead)
-    xi = rng.standard_normal(size=(L, Q, 3))
+    # perturbations (n_pert, Q, 3), rollout 0 unperturbed if include_greedy (standard_normal ==
+    # normal(0, 1) bit for bit). With later_perturb_scale == 0 only step 0's are drawn: they are
+    # the first Q*3 values of the full (L, Q, 3) draw, so the results are the same; the stream
+    # just advances by Q*3 instead of L*Q*3 normals.
+    later = cfg.later_perturb_scale
+    n_pert = 1 if later == 0.0 else L  # steps with a perturbation
+    xi = rng.standard_normal(size=(n_pert, Q, 3))
     xi *= np.array([cfg.perturb_xy_m, cfg.perturb_xy_m, cfg.perturb_theta_rad])
     if cfg.include_greedy:
         xi[:, 0] = 0.0
-    later = cfg.later_perturb_scale
-    if later != 1.0:
+    if later != 1.0 and n_pert > 1:
         xi[1:] *= later
-    n_pert = 1 if later == 0.0 else L  # steps with a perturbation
     xi = np.ascontiguousarray(xi[:n_pert].transpose(0, 2, 1))  # (n_pert, 3, Q) rows
     theta0 = rt[j0] + float(wrap_angle(pose[2] - rt[j0]))  # heading on the reference's branch
     traj = np.empty((L + 1, 3, Q))
@@ -237,45 +258,57 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
     T4 = np.empty((2, 2, Q))
     tmp, ua = np.empty(Q), np.empty(Q)
     if kern is not None:
-        WTi, wi = kern.inverse
+        WTi, WTi5, wi = _inverse_rows(kern)
         WTf, wf = kern.forward
         Ki, Kf = np.empty((WTi.shape[0], Q)), np.empty((WTf.shape[0], Q))
-        WTi = np.ascontiguousarray(WTi[:, [0, 1, 3, 4, 6, 2, 5]])
-        WTi5 = np.ascontiguousarray(WTi[:, :5])
         Ki3, Kf3 = Ki.reshape(wi.shape[0], wi.shape[2], Q), Kf.reshape(wf.shape[0], wf.shape[2], Q)
         Yi, Yf = np.empty((wi.shape[0], 1, Q)), np.empty((wf.shape[0], 1, Q))
         lim = kern.beta_limit
     u0 = None
     arctan2, cos, sin, multiply, add, subtract, matmul, exp = (
         np.arctan2, np.cos, np.sin, np.multiply, np.add, np.subtract, np.matmul, np.exp)
+    maximum, minimum, sqrt, divide, hypot, negative = (
+        np.maximum, np.minimum, np.sqrt, np.divide, np.hypot, np.negative)
     gr_zero = False  # XI[2] (desired rotation) known to be all zero
+    minreduce = np.minimum.reduce
+    target_heading = bool(cfg.target_heading)
+    # views of the fixed buffers, made once (a view costs about as much as a small ufunc call)
+    gx, gy, gr, XI2, XI23, XI5, XI56, XI6 = XI[0], XI[1], XI[5], XI[:2], XI[2:4], XI[:5], XI[5:], XI[6]
+    T4a, T4b, RT00, RT01, RT10, RT11 = T4[:, 0], T4[:, 1], RT[0, 0], RT[0, 1], RT[1, 0], RT[1, 1]
+    XF2, XF3, XF36, XF01, XF0, XF1 = XF[2], XF[:3], XF[3:6], XF[:2], XF[0], XF[1]
+    if kern is not None:
+        Yi0, Yi1, Yi2, Yi01 = Yi[0, 0], Yi[1, 0], Yi[2, 0], Yi[:2, 0]
+        g = Yf[:, 0]
+        g01, g2 = g[:2], g[2]
+    dv = np.empty((2, W, Q))
+    dv0, dv1, d2 = dv[0], dv[1], np.empty((W, Q))
+    D = np.empty((2, Q))
+    xy, t = traj[0, :2], traj[0, 2]
     for k in range(L + 1):
-        xy, t = traj[k, :2], traj[k, 2]
         if k > 0:
-            # nearest waypoint in a short window ahead of each rollout's own index (monotonic)
-            dv = wxy.take(idx, axis=2)  # (2, W, Q)
+            # nearest waypoint in a short window ahead of each rollout's own index (monotonic);
+            # indices stay in range (padded tables), so mode="clip" only skips take's buffering
+            wxy.take(idx, axis=2, out=dv, mode="clip")  # (2, W, Q)
             dv -= xy[:, None, :]
             dv *= dv
-            d2 = add(dv[0], dv[1])
+            add(dv0, dv1, out=d2)
             if aw:
-                d = np.sqrt(d2, out=d2)
+                d = sqrt(d2, out=d2)
                 d += aw * np.abs(wt.take(idx, axis=1) - t)
-                jj = d.argmin(axis=0)
-            else:
-                jj = d2.argmin(axis=0)
-            d2.min(axis=0, out=dmin[k - 1])
+            jj = d2.argmin(axis=0)
+            minreduce(d2, axis=0, out=dmin[k - 1])
             idx += jj
             if k == L:
                 break
         # desired body-frame motion g = X^-1 Y_{j*+lookahead} (then g . g_xi on perturbed steps)
-        cos(t, out=RT[0, 0])
-        sin(t, out=RT[0, 1])
-        np.negative(RT[0, 1], out=RT[1, 0])
-        RT[1, 1] = RT[0, 0]
-        D = subtract(xy_target.take(idx, axis=1), xy)
+        cos(t, out=RT00)
+        sin(t, out=RT01)
+        negative(RT01, out=RT10)
+        RT11[...] = RT00
+        xy_target.take(idx, axis=1, out=D, mode="clip")
+        D -= xy
         multiply(RT, D, out=T4)
-        add(T4[:, 0], T4[:, 1], out=XI[:2])  # (c dx + s dy, -s dx + c dy)
-        gx, gy, gr = XI[0], XI[1], XI[5]
+        add(T4a, T4b, out=XI2)  # (c dx + s dy, -s dx + c dy)
         if k < n_pert:
             gt = subtract(t_target.take(idx), t)
             cg, sg = cos(gt), sin(gt)
@@ -284,43 +317,40 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
             gx -= multiply(sg, yk, out=tmp)
             gy += multiply(sg, xk, out=tmp)
             gy += multiply(cg, yk, out=tmp)
-            if cfg.target_heading:
+            if target_heading:
                 add(gt, tk, out=gr)
             else:
                 gr[:] = tk
             gr_zero = False
-        elif cfg.target_heading:
+        elif target_heading:
             subtract(t_target.take(idx), t, out=gr)
         elif not gr_zero:
-            XI[5:] = 0.0
+            XI56[...] = 0.0
             gr_zero = True
         if step:  # clamp_motions in place: f = min(1, step / |g|) == step / max(|g|, step)
-            np.hypot(gx, gy, out=tmp)
-            np.maximum(tmp, step, out=tmp)
-            np.divide(step, tmp, out=tmp)
-            XI[:2] *= tmp
+            hypot(gx, gy, out=tmp)
+            maximum(tmp, step, out=tmp)
+            divide(step, tmp, out=tmp)
+            XI2 *= tmp
             if not gr_zero:
                 gr *= tmp
         if kern is not None:
-            multiply(XI[:2], XI[:2], out=XI[2:4])
-            if not gr_zero:
-                multiply(gr, gr, out=XI[6])
+            multiply(XI2, XI2, out=XI23)
             if gr_zero:  # zero rotation input: its two rows of the exponent matmul drop out
-                exp(matmul(WTi5, XI[:5], out=Ki), out=Ki)
+                exp(matmul(WTi5, XI5, out=Ki), out=Ki)
             else:
+                multiply(gr, gr, out=XI6)
                 exp(matmul(WTi, XI, out=Ki), out=Ki)
             matmul(wi, Ki3, out=Yi)
-            b = XF[2]
-            np.maximum(Yi[2, 0], -lim, out=b)
-            np.minimum(b, lim, out=b)
+            b = XF2
+            maximum(Yi2, -lim, out=b)
+            minimum(b, lim, out=b)
             if k == 0:
-                a = arctan2(Yi[1, 0], Yi[0, 0], out=ua)
+                a = arctan2(Yi1, Yi0, out=ua)
             else:  # Gamma features (cos a, sin a) of a = atan2(y1, y0): (y0, y1) / |(y0, y1)|
-                multiply(Yi[0, 0], Yi[0, 0], out=tmp)
-                tmp += multiply(Yi[1, 0], Yi[1, 0], out=ua)
-                np.sqrt(tmp, out=tmp)
-                np.maximum(tmp, 1e-300, out=tmp)
-                np.divide(Yi[:2, 0], tmp, out=XF[:2])
+                hypot(Yi0, Yi1, out=tmp)
+                maximum(tmp, 1e-300, out=tmp)
+                divide(Yi01, tmp, out=XF01)
                 a = None
         else:
             U = model.inverse(XI[[0, 1, 5]].T.copy())
@@ -333,23 +363,25 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
                 U[1] = up
             u0 = U
             a, b = U[:, 0], U[:, 1]
-            XF[2] = b
+            XF2[...] = b
         if kern is not None:
             if a is not None:
-                cos(a, out=XF[0])
-                sin(a, out=XF[1])
-            multiply(XF[:3], XF[:3], out=XF[3:6])
+                cos(a, out=XF0)
+                sin(a, out=XF1)
+            multiply(XF3, XF3, out=XF36)
             exp(matmul(WTf, XF, out=Kf), out=Kf)
             matmul(wf, Kf3, out=Yf)
-            g = Yf[:, 0]
         else:
             g = model.forward(np.stack([a, b], 1)).T
+            g01, g2 = g[:2], g[2]
         # X_{k+1} = X_k . Gamma(u): xy += R(t) g_xy, t += g_t
         nxt = traj[k + 1]
-        multiply(R, g[:2], out=T4)
-        add(T4[:, 0], T4[:, 1], out=nxt[:2])
-        nxt[:2] += xy
-        add(t, g[2], out=nxt[2])
+        nxy, nt = nxt[:2], nxt[2]
+        multiply(R, g01, out=T4)
+        add(T4a, T4b, out=nxy)
+        nxy += xy
+        add(t, g2, out=nt)
+        xy, t = nxy, nt
     if not aw:
         np.sqrt(dmin, out=dmin)
     cost = dmin.sum(axis=0)  # sum_k min_j Delta(Y_j, X_k), k = 1..L

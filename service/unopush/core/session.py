@@ -5,7 +5,7 @@ Both are pure: ``tick(TickInput) -> TickOutput`` with no I/O; randomness from th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -115,9 +115,17 @@ class TrackerConfig:
     recovery_error_m: float = 0.005
     recovery_growth: int = 2
     recovery_hard_m: float = 0.010
-    recovery_controls: int = 1
+    recovery_controls: int = 3
     # epsilon of Alg. 3 for the online update (rad); None keeps the data set's own (0.05)
     update_epsilon: float | None = 0.15
+    # forgetting of transferred samples (deviation): after forget_after own pushes, a new sample also
+    # removes the transferred samples within forget_radius (rad) of its control; 0 disables
+    forget_after: int = 20
+    forget_radius: float = 0.3
+    # large-error target (deviation): while the error exceeds far_error_m the MPC aims at
+    # Y_{j*+far_lookahead} instead of MPCConfig.lookahead; 0 disables
+    far_lookahead: int = 0
+    far_error_m: float = 0.005
 
 
 class Tracker:
@@ -143,8 +151,10 @@ class Tracker:
         self.rng = rng if rng is not None else np.random.default_rng()
         self.dataset = dataset if dataset is not None else models.dataset.copy()
         self.cfg = cfg or TrackerConfig()
+        self._far_cfg = replace(self.mpc_cfg, lookahead=max(int(self.cfg.far_lookahead), 0))
         if self.cfg.update_epsilon is not None:
             self.dataset.epsilon = float(self.cfg.update_epsilon)
+        self.dataset.mark_transferred()
         self.progress_index = 0
         self.pushes_done = 0
         self.no_contact = 0
@@ -202,7 +212,10 @@ class Tracker:
             if self._relax > 0:
                 self._relax -= 1
                 u_prev = None
-            self.mpc_result = mpc_control(pose, self.ref, self.progress_index, self.models, self.mpc_cfg,
+            mcfg = self.mpc_cfg
+            if c.far_lookahead > 0 and self.error_m > c.far_error_m:
+                mcfg = self._far_cfg
+            self.mpc_result = mpc_control(pose, self.ref, self.progress_index, self.models, mcfg,
                                           self.rng, self._prepared, u_prev)
             self.exec.start(self.mpc_result.control, pose, inp.pusher_xy, u_prev)
             step = self.exec.tick(pose, inp.pusher_xy)
@@ -219,7 +232,9 @@ class Tracker:
         self.last_u = o.u.copy()
         self._check_runaway()
         if self.online_update:
-            self.dataset.add(o.u, o.motion)
+            c = self.cfg
+            forget = c.forget_radius if c.forget_after > 0 and self.pushes_done >= c.forget_after else None
+            self.dataset.add(o.u, o.motion, forget)
             self.models.refit(self.dataset)
 
     def _check_runaway(self) -> None:
