@@ -10,7 +10,6 @@ fields, wrong types, non-finite numbers and oversize payloads, so a bad message 
 from __future__ import annotations
 
 import json
-import math
 from typing import Annotated, Any, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -209,10 +208,6 @@ def decode(cls: type[M], payload: bytes | bytearray | memoryview | str | dict, *
 
 def _reject_constant(name: str) -> float:
     raise ValueError(f"{name} is not allowed")
-
-
-def is_finite(*values: float) -> bool:
-    return all(math.isfinite(v) for v in values)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -7,10 +7,6 @@ import numpy as np
 from unopush.core import trajectories
 from unopush.protocol import Goal
 
-# a reference must keep this far from the workspace edges: the pusher works on the virtual circle
-# around the object, outside the object's own path
-WORKSPACE_MARGIN_M = 0.0
-
 
 def build_reference(goal: Goal, object_pose_xyt: np.ndarray) -> trajectories.Reference:
     spec = goal.reference
