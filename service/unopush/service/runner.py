@@ -37,9 +37,6 @@ log = logging.getLogger(__name__)
 MAX_MISSED_POSES = 5
 # at most this many ticks (3 s at 20 Hz) are given to the final retract
 RETRACT_TICKS = 60
-# re-optimised hyper-parameters are adopted this many ticks after the re-optimisation starts
-# (in lockstep the loop waits for it then, so a run does not depend on how fast the fit was)
-REOPTIMISE_ADOPT_TICKS = 10
 
 
 @dataclass
@@ -102,7 +99,6 @@ class GoalRun:
         self._error_n = 0
         self._reoptimising: asyncio.Future | None = None
         self._reoptimised = 0
-        self._reoptimise_due_tick = 0
         self.reoptimisations = 0
         self.pose_source = ""
         self.started = time.monotonic()
@@ -274,8 +270,6 @@ class GoalRun:
                 self.pose_age_ms.append(max(0.0, (time.time() - pose.publish_wall_s) * 1e3))
                 inp = TickInput(object_pose=np.array([pose.x, pose.y, pose.theta]),
                                 pusher_xy=np.array(ee.position[:2]), time_s=tick.time_s)
-                if tick.lockstep and self._reoptimising is not None and self.ticks >= self._reoptimise_due_tick:
-                    await asyncio.wait({self._reoptimising})  # lockstep: adopt at a fixed tick, so runs repeat
                 t0 = time.perf_counter()
                 out: TickOutput = await asyncio.to_thread(self._tick_in_thread, stepper, inp)
                 self.compute_ms.append((time.perf_counter() - t0) * 1e3)
@@ -316,7 +310,6 @@ class GoalRun:
         due = stepper.pushes_done // every
         if due > self._reoptimised and self._reoptimising is None:
             self._reoptimised = due
-            self._reoptimise_due_tick = self.ticks + REOPTIMISE_ADOPT_TICKS
             snapshot, dataset = stepper.models.copy(), stepper.dataset.copy()
             self._reoptimising = asyncio.ensure_future(
                 asyncio.to_thread(lambda: snapshot.fit(dataset, optimise=True)))
@@ -324,8 +317,7 @@ class GoalRun:
     def _tick_in_thread(self, stepper, inp: TickInput) -> TickOutput:
         """One core tick (worker thread); adopts freshly re-optimised models first."""
         fut = self._reoptimising
-        if (isinstance(stepper, Tracker) and fut is not None and fut.done()
-                and self.ticks >= self._reoptimise_due_tick):
+        if isinstance(stepper, Tracker) and fut is not None and fut.done():
             self._reoptimising = None
             if fut.exception() is None:
                 stepper.models = fut.result().refit(stepper.dataset)
