@@ -63,6 +63,9 @@ class ObjectState:
     omega: float
 
 
+VISIBLE_TIP_M = 0.03  # drawn length of the pusher rod when the arm is hidden (m)
+
+
 def _write_panda_urdf(cfg: SceneConfig, folder: Path) -> Path:
     src_dir = Path(pybullet_data.getDataPath()) / "franka_panda"
     text = (src_dir / "panda.urdf").read_text()
@@ -70,10 +73,13 @@ def _write_panda_urdf(cfg: SceneConfig, folder: Path) -> Path:
         # without a <visual>, PyBullet would draw the collision meshes: give each link a speck instead
         text = re.sub(r"<visual>.*?</visual>", HIDDEN_VISUAL, text, flags=re.S)
     r, length = cfg.pusher_radius_m, cfg.pusher_length_m
+    # like the arm, the rod above its tip would hide tags from the top camera: with the arm hidden
+    # only the lowest VISIBLE_TIP_M of the rod is drawn (the part that touches objects)
+    seen = length if cfg.arm_visible else min(length, VISIBLE_TIP_M)
     extra = f"""
   <link name="pusher">
     <inertial><mass value="0.05"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
-    <visual><geometry><cylinder radius="{r}" length="{length}"/></geometry>
+    <visual><origin xyz="0 0 {(length - seen) / 2}"/><geometry><cylinder radius="{r}" length="{seen}"/></geometry>
       <material name="pusher_grey"><color rgba="0.2 0.2 0.2 1"/></material></visual>
     <collision><origin xyz="0 0 {length / 2}"/><geometry><sphere radius="{r}"/></geometry></collision>
   </link>
