@@ -2,7 +2,7 @@
 
 * ``gp.predict_columns`` (all output columns in one matmul / exp / batched matmul, scales folded)
   == the per-column kernel computation == scikit-learn ``predict`` (atol 1e-9).
-* ``mpc_control`` == ``reference_mpc_control`` below (the previous implementation, kept verbatim:
+* ``mpc_control`` (float64 kernels) == ``reference_mpc_control`` below (the previous implementation, kept verbatim:
   per-step (Q, 3) arrays, clipped windows, hypot distances) on seeded inputs and several configs;
   with ``later_perturb_scale == 0`` ``mpc_control`` draws only the step-0 perturbations it uses.
 """
@@ -106,7 +106,7 @@ CONFIGS = [
 def test_mpc_equals_reference(models, kw):
     ref = circle(0.15, spacing=0.0024).points
     prepared = prepare_reference(ref)
-    cfg = MPCConfig(**kw)
+    cfg = MPCConfig(**kw, kernel_precision="float64")  # the float32 path: test_float32_rollouts.py
     generic = GenericModel(models)
     assert isinstance(generic, RolloutModel)
     for seed in range(6):

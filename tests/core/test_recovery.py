@@ -52,15 +52,18 @@ def test_update_epsilon_applies_to_tracker_dataset():
     assert _tracker(TrackerConfig(update_epsilon=None)).dataset.epsilon == 0.05
 
 
-@pytest.mark.parametrize("seed", [1])
+@pytest.mark.parametrize("seed", [1, 3])
 def test_transfer_to_box_completes_with_recovery(seed):
-    """Models from X transferred to box B with online update (setting #2), seed 1: the paper-like
-    loop (no recovery, epsilon 0.05) runs away; with the defaults it completes."""
+    """Models from X transferred to box B with online update (setting #2): with the defaults the
+    run completes, using recoveries, and does better than the paper-like loop (no recovery,
+    epsilon 0.05), which runs away or ends with a larger MAE. The loop is chaotic: which seeds run
+    away depends on rounding (float64 rollouts: seeds 1 and 5 of 0-5; float32: none, MAE 3.5-10 mm
+    against 3.5-5.1 mm with recovery), so the test compares rather than expecting a run-away."""
     models = explore(CYLINDER_X, 10, seed)
     old = replace(TrackerConfig(), recovery_controls=0, update_epsilon=None, forget_after=0)
     base = track(models, BOX_B, True, seed, MPCConfig(), tracker_cfg=old)
-    assert not base["completed"] and "run-away" in base["failure"], base
     rec = track(models, BOX_B, True, seed, MPCConfig())
+    assert not base["completed"] or base["mae_mm"] > rec["mae_mm"], (base, rec)
     assert rec["completed"], rec
     assert rec["recoveries"] > 0 and rec["mae_mm"] < 8.0, rec
     assert np.isfinite(rec["max_mm"])

@@ -201,6 +201,13 @@ def predict_columns(WT: np.ndarray, w: np.ndarray, XaT: np.ndarray, work: np.nda
     return np.matmul(w, k.reshape(w.shape[0], w.shape[2], k.shape[1]), out=out)
 
 
+def _deviation(k64, k32, XaT: np.ndarray, tolerance: np.ndarray) -> float:
+    """max over output columns of max |float32 - float64 prediction| / tolerance of the column."""
+    y64 = predict_columns(*k64, XaT)[:, 0]
+    y32 = predict_columns(*k32, XaT.astype(np.float32))[:, 0].astype(np.float64)
+    return float((np.abs(y32 - y64).max(axis=1) / tolerance).max())
+
+
 @dataclass(frozen=True)
 class RolloutKernels:
     """``predict_columns`` arrays of both models with the feature and unit scales folded in.
@@ -208,11 +215,30 @@ class RolloutKernels:
     forward: augmented rows ``[cos a, sin a, beta, (.)^2, 1]`` -> ``g`` (m, m, rad);
     inverse: augmented rows ``[g, g^2, 1]`` with ``g`` in (m, m, rad) -> ``(cos a, sin a, beta)``
     (alpha = atan2, beta clipped to +-beta_limit). Rebuilt on every (re)fit.
+    error_ratio: for float32 arrays, the largest deviation from the float64 arrays on the probe
+    points as a fraction of ``FLOAT32_TOLERANCE`` (0 for float64; see ``PushModels.rollout_kernels``).
     """
 
     forward: tuple[np.ndarray, np.ndarray]
     inverse: tuple[np.ndarray, np.ndarray]
     beta_limit: float
+    error_ratio: float = 0.0
+
+    @property
+    def dtype(self) -> np.dtype:
+        return self.forward[0].dtype
+
+    def astype(self, dtype, error_ratio: float) -> RolloutKernels:
+        f, i = self.forward, self.inverse
+        return RolloutKernels((f[0].astype(dtype), f[1].astype(dtype)), (i[0].astype(dtype), i[1].astype(dtype)),
+                              self.beta_limit, error_ratio)
+
+
+# A float32 copy of the rollout kernels is used only if no output deviates from float64 by more
+# than these on the probe points. Gamma: (m, m, rad) per push; Gamma^-1: (cos a, sin a, beta), i.e.
+# about rad of alpha and beta. Both are >= 100x below what the loop can resolve (perception ~0.2 mm
+# / 2e-3 rad; MPC candidates 1 mm / 0.02 rad apart).
+FLOAT32_TOLERANCE = {"forward": np.array([1e-5, 1e-5, 1e-4]), "inverse": np.array([5e-4, 5e-4, 5e-4])}
 
 
 class PushModels:
@@ -299,11 +325,58 @@ class PushModels:
         fwd_in = np.array([1.0, 1.0, self.config.beta_feature_scale])
         self._kernels = RolloutKernels(self._fwd.kernel_arrays(fwd_in, self._out_scale),
                                        self._inv.kernel_arrays(self._in_scale), self.config.beta_limit_rad)
+        self._kernels32 = None  # built and checked on first use (rollout_kernels("float32"))
 
-    def rollout_kernels(self) -> RolloutKernels:
-        """The precomputed arrays of the batched hot path (see ``RolloutKernels``)."""
+    def rollout_kernels(self, precision: str = "float64") -> RolloutKernels:
+        """The precomputed arrays of the batched hot path (see ``RolloutKernels``).
+
+        ``precision="float32"`` returns float32 arrays (about 1.6x faster rollouts) if they pass a
+        check against float64 made once per (re)fit, else the float64 arrays: on probe points (the
+        training inputs plus 64 seeded random controls and their predicted motions) no output may
+        deviate by more than ``FLOAT32_TOLERANCE``. float32 loses precision in the GP mean's sum of
+        large alternating weights (K is ill-conditioned at low noise), so a check, not a fixed rule,
+        decides.
+        """
         self._check()
-        return self._kernels
+        if precision == "float64":
+            return self._kernels
+        if precision != "float32":
+            raise ModelError(f"unknown rollout precision {precision!r}")
+        if self._kernels32 is None:
+            self._kernels32 = self._validated_float32()
+        return self._kernels32
+
+    def _validated_float32(self) -> RolloutKernels:
+        k64 = self._kernels
+        rng = np.random.default_rng(0)
+        lim = self.config.beta_limit_rad
+        U = np.concatenate([self._dataset.controls,
+                            np.stack([rng.uniform(-np.pi, np.pi, 64), rng.uniform(-lim, lim, 64)], 1)])
+        G = np.concatenate([self._dataset.motions, self.forward(U), np.zeros((1, 3))])
+        k32 = k64.astype(np.float32, 0.0)
+        ratio = max(_deviation(k64.forward, k32.forward, self._control_rows(U), FLOAT32_TOLERANCE["forward"]),
+                    _deviation(k64.inverse, k32.inverse, self._motion_rows(G), FLOAT32_TOLERANCE["inverse"]))
+        return RolloutKernels(k32.forward, k32.inverse, k32.beta_limit, ratio) if ratio <= 1.0 else k64
+
+    @staticmethod
+    def _control_rows(U: np.ndarray) -> np.ndarray:
+        """Augmented Gamma input rows ``[cos a, sin a, beta, (.)^2, 1]`` (beta scale is folded in)."""
+        XaT = np.empty((7, U.shape[0]))
+        np.cos(U[:, 0], out=XaT[0])
+        np.sin(U[:, 0], out=XaT[1])
+        XaT[2] = U[:, 1]
+        np.multiply(XaT[:3], XaT[:3], out=XaT[3:6])
+        XaT[6] = 1.0
+        return XaT
+
+    @staticmethod
+    def _motion_rows(G: np.ndarray) -> np.ndarray:
+        """Augmented Gamma^-1 input rows ``[g, g^2, 1]`` with g in (m, m, rad)."""
+        XaT = np.empty((7, G.shape[0]))
+        XaT[:3] = G.T
+        np.multiply(XaT[:3], XaT[:3], out=XaT[3:6])
+        XaT[6] = 1.0
+        return XaT
 
     # -- prediction ---------------------------------------------------------------------------
     def _check(self) -> None:
@@ -313,13 +386,7 @@ class PushModels:
     def forward(self, U) -> np.ndarray:
         """Gamma: controls ``(n, 2)`` (rad) -> mean body-frame motions ``(n, 3)`` (m, m, rad)."""
         self._check()
-        U = np.asarray(U, dtype=float)
-        XaT = np.empty((7, U.shape[0]))  # augmented features [f; f*f; 1] as rows
-        np.cos(U[:, 0], out=XaT[0])
-        np.sin(U[:, 0], out=XaT[1])
-        XaT[2] = U[:, 1]  # beta_feature_scale is folded into the kernel arrays
-        np.multiply(XaT[:3], XaT[:3], out=XaT[3:6])
-        XaT[6] = 1.0
+        XaT = self._control_rows(np.asarray(U, dtype=float))
         return predict_columns(*self._kernels.forward, XaT)[:, 0].T.copy()
 
     def forward_std(self, U) -> np.ndarray:
@@ -333,11 +400,7 @@ class PushModels:
         """Gamma^-1: body-frame motions ``(n, 3)`` -> controls ``(n, 2)``; alpha via atan2, beta clipped."""
         self._check()
         G = np.asarray(G, dtype=float)
-        XaT = np.empty((7, G.shape[0]))
-        XaT[:3] = G.T  # feature scales are folded into the kernel arrays
-        np.multiply(XaT[:3], XaT[:3], out=XaT[3:6])
-        XaT[6] = 1.0
-        Y = predict_columns(*self._kernels.inverse, XaT)[:, 0]
+        Y = predict_columns(*self._kernels.inverse, self._motion_rows(G))[:, 0]
         lim = self.config.beta_limit_rad
         out = np.empty((G.shape[0], 2))
         np.arctan2(Y[1], Y[0], out=out[:, 0])

@@ -56,6 +56,8 @@ class MPCConfig:
     so they can be smoothened); 0 disables. later_perturb_scale: g_xi scale on steps k >= 1
     (0: each rollout is one first-control candidate scored by its greedy continuation).
     target_heading: feed the reference's heading change into the desired motion (paper) or 0.
+    kernel_precision: "float32" (rollout state and GP arrays in float32, used only if the models pass
+    ``PushModels.rollout_kernels``' check against float64, else float64) or "float64".
     See docs/algorithm.md for the measured effect of every deviation.
     """
 
@@ -78,6 +80,7 @@ class MPCConfig:
     max_change: float = 0.25
     later_perturb_scale: float = 0.0
     target_heading: bool = False
+    kernel_precision: str = "float32"
 
 
 @dataclass
@@ -142,7 +145,7 @@ def _limit_change(U: np.ndarray, u_prev: np.ndarray, rho: float) -> None:
 _WINDOW_CACHE: dict = {}
 
 
-def _windows(prepared, width: int, lookahead: int, angles: bool):
+def _windows(prepared, width: int, lookahead: int, angles: bool, dtype=np.float64):
     """Padded reference arrays and window tables of a ``prepare_reference`` tuple (cached per
     tuple identity; the tuple is kept alive by the cache entry).
 
@@ -152,17 +155,17 @@ def _windows(prepared, width: int, lookahead: int, angles: bool):
     Returns ``(xy_target (2, M) view: padded xy shifted by lookahead, win_xy (2, width, M),
     win_t (width, M) or None)`` with ``win[..., w, j] = padded[..., j + w]``.
     """
-    key = (id(prepared), width, lookahead, angles)
+    key = (id(prepared), width, lookahead, angles, np.dtype(dtype).char)
     hit = _WINDOW_CACHE.get(key)
     if hit is not None and hit[0] is prepared:
         return hit[1]
     rx, ry, rt = prepared[0], prepared[1], prepared[2]
     M, pad = len(rx), width + lookahead
-    P = np.empty((3, M + pad))
+    P = np.empty((3, M + pad), dtype=dtype)
     for i, v in enumerate((rx, ry, rt)):
         P[i, :M] = v
         P[i, M:] = v[-1]
-    win = np.empty((3, width, M))
+    win = np.empty((3, width, M), dtype=dtype)
     for w in range(width):
         win[:, w] = P[:, w:w + M]
     out = (P[:2, lookahead:lookahead + M], np.ascontiguousarray(win[:2]), win[2] if angles else None,
@@ -221,7 +224,9 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
     j0 = nearest_waypoint(pose, ref, start, cfg.window, cfg.angle_weight)
     aw = cfg.angle_weight
     W, la = max(int(cfg.rollout_window), 1), max(int(cfg.lookahead), 0)
-    xy_target, wxy, wt, t_target = _windows(prepared, W, la, bool(aw))
+    kern = model.rollout_kernels(cfg.kernel_precision) if hasattr(model, "rollout_kernels") else None
+    dt = kern.dtype if kern is not None else np.float64  # the rollout state is kept in the kernels' dtype
+    xy_target, wxy, wt, t_target = _windows(prepared, W, la, bool(aw), dt)
     # perturbations (n_pert, Q, 3), rollout 0 unperturbed if include_greedy (standard_normal ==
     # normal(0, 1) bit for bit). With later_perturb_scale == 0 only step 0's are drawn: they are
     # the first Q*3 values of the full (L, Q, 3) draw, so the results are the same; the stream
@@ -234,35 +239,34 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
         xi[:, 0] = 0.0
     if later != 1.0 and n_pert > 1:
         xi[1:] *= later
-    xi = np.ascontiguousarray(xi[:n_pert].transpose(0, 2, 1))  # (n_pert, 3, Q) rows
+    xi = np.ascontiguousarray(xi[:n_pert].transpose(0, 2, 1), dtype=dt)  # (n_pert, 3, Q) rows
     theta0 = rt[j0] + float(wrap_angle(pose[2] - rt[j0]))  # heading on the reference's branch
-    traj = np.empty((L + 1, 3, Q))
+    traj = np.empty((L + 1, 3, Q), dtype=dt)
     traj[0, 0], traj[0, 1], traj[0, 2] = pose[0], pose[1], theta0
     idx = np.full(Q, j0)
-    dmin = np.empty((L, Q))  # per step: min over the window of Delta (or Delta^2 if aw == 0)
+    dmin = np.empty((L, Q), dtype=dt)  # per step: min over the window of Delta (or Delta^2 if aw == 0)
     last = M - 1
     step = getattr(model, "typical_step_m", None) if cfg.clamp_desired else None
     step = float(step) if step else None
     keep_prev = bool(cfg.include_previous and u_prev is not None and Q > 1)
     clip = bool(u_prev is not None and cfg.max_change > 0)
     up = None if u_prev is None else np.asarray(u_prev, dtype=float)
-    kern = model.rollout_kernels() if hasattr(model, "rollout_kernels") else None
     # Gamma^-1 input rows [gx, gy, gx^2, gy^2, 1, gt, gt^2] (g in m, m, rad): the kernel columns
     # are permuted to match, so with a zero rotation input the first 5 rows alone are used.
-    XI = np.zeros((7, Q))
-    XF = np.empty((7, Q))  # Gamma input rows [cos a, sin a, beta; squares; 1]
+    XI = np.zeros((7, Q), dtype=dt)
+    XF = np.empty((7, Q), dtype=dt)  # Gamma input rows [cos a, sin a, beta; squares; 1]
     XI[4] = 1.0
     XF[6] = 1.0
-    RT = np.empty((2, 2, Q))  # [[c, s], [-s, c]] = R(t)^T per rollout; R = RT.transpose(1, 0, 2)
+    RT = np.empty((2, 2, Q), dtype=dt)  # [[c, s], [-s, c]] = R(t)^T per rollout; R = RT.transpose(1, 0, 2)
     R = RT.transpose(1, 0, 2)
-    T4 = np.empty((2, 2, Q))
-    tmp, ua = np.empty(Q), np.empty(Q)
+    T4 = np.empty((2, 2, Q), dtype=dt)
+    tmp, ua = np.empty(Q, dtype=dt), np.empty(Q, dtype=dt)
     if kern is not None:
         WTi, WTi5, wi = _inverse_rows(kern)
         WTf, wf = kern.forward
-        Ki, Kf = np.empty((WTi.shape[0], Q)), np.empty((WTf.shape[0], Q))
+        Ki, Kf = np.empty((WTi.shape[0], Q), dtype=dt), np.empty((WTf.shape[0], Q), dtype=dt)
         Ki3, Kf3 = Ki.reshape(wi.shape[0], wi.shape[2], Q), Kf.reshape(wf.shape[0], wf.shape[2], Q)
-        Yi, Yf = np.empty((wi.shape[0], 1, Q)), np.empty((wf.shape[0], 1, Q))
+        Yi, Yf = np.empty((wi.shape[0], 1, Q), dtype=dt), np.empty((wf.shape[0], 1, Q), dtype=dt)
         lim = kern.beta_limit
     u0 = None
     arctan2, cos, sin, multiply, add, subtract, matmul, exp = (
@@ -280,9 +284,9 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
         Yi0, Yi1, Yi2, Yi01 = Yi[0, 0], Yi[1, 0], Yi[2, 0], Yi[:2, 0]
         g = Yf[:, 0]
         g01, g2 = g[:2], g[2]
-    dv = np.empty((2, W, Q))
-    dv0, dv1, d2 = dv[0], dv[1], np.empty((W, Q))
-    D = np.empty((2, Q))
+    dv = np.empty((2, W, Q), dtype=dt)
+    dv0, dv1, d2 = dv[0], dv[1], np.empty((W, Q), dtype=dt)
+    D = np.empty((2, Q), dtype=dt)
     xy, t = traj[0, :2], traj[0, 2]
     for k in range(L + 1):
         if k > 0:
@@ -384,7 +388,7 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
         xy, t = nxy, nt
     if not aw:
         np.sqrt(dmin, out=dmin)
-    cost = dmin.sum(axis=0)  # sum_k min_j Delta(Y_j, X_k), k = 1..L
+    cost = dmin.sum(axis=0, dtype=np.float64)  # sum_k min_j Delta(Y_j, X_k), k = 1..L
     if cfg.cost == "progress":
         nominal = min(L * cfg.step_m, s[-1] - s[j0])
         shortfall = np.maximum(nominal - (s[idx] - s[j0]), 0.0)
@@ -394,9 +398,9 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
     if u_prev is not None and cfg.switch_cost_m:
         cost += cfg.switch_cost_m * (control_distance(u0, up) >= cfg.sigma)
     q = int(np.argmin(cost))
-    best = traj[:, :, q].copy()
+    best = traj[:, :, q].astype(np.float64)
     best[:, 2] = wrap_angle(best[:, 2])
-    return MPCResult(u0[q].copy(), float(cost[q]), best, min(j0 + 1, last), cost)
+    return MPCResult(u0[q].astype(np.float64), float(cost[q]), best, min(j0 + 1, last), cost)
 
 
 def traj_first_target(ref: np.ndarray, pose: np.ndarray, progress_index: int, cfg: MPCConfig) -> int:

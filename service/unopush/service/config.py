@@ -24,6 +24,9 @@ class LoopConfig:
     lockstep_clock_timeout_s: float = 5.0  # lockstep: no clock tick for this long aborts the goal (wall s)
     command_timeout_s: float = 1.0        # a command the endpoint does not answer within this aborts
     reoptimise_every: int = 10            # re-optimise GP hyper-parameters every N online updates (0: never)
+    # arithmetic of the MPC rollouts; float32 only while the models pass a per-fit check against
+    # float64 (unopush.core.gp.PushModels.rollout_kernels), float64 otherwise
+    rollout_precision: Literal["float32", "float64"] = "float32"
 
     @property
     def tick_s(self) -> float:
@@ -78,4 +81,7 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
         config = _merge(config, overrides, "")
     if config.loop.rate_hz <= 0 or config.loop.pose_stale_s <= 0:
         raise ConfigError("loop.rate_hz and loop.pose_stale_s must be positive")
+    if config.loop.rollout_precision not in ("float32", "float64"):
+        raise ConfigError("loop.rollout_precision: expected 'float32' or 'float64', "
+                          f"got {config.loop.rollout_precision!r}")
     return config

@@ -106,7 +106,8 @@ class GoalRun:
         loop = ctx.config.loop
         self.exec_cfg = dataclasses.replace(ExecutionConfig(), speed_mps=goal.speed_mps, tick_s=loop.tick_s,
                                             workspace=ctx.endpoint.workspace)
-        self.mpc_cfg = dataclasses.replace(MPCConfig(), horizon=goal.mpc.horizon, samples=goal.mpc.samples)
+        self.mpc_cfg = dataclasses.replace(MPCConfig(), horizon=goal.mpc.horizon, samples=goal.mpc.samples,
+                                           kernel_precision=loop.rollout_precision)
         self.required_peers = ("endpoint",) + (("perception",) if ctx.peers.alive.get("perception") else ())
 
     # -- life cycle ------------------------------------------------------------------------------
