@@ -3,26 +3,16 @@ MPC's costs and choices stay within the float32 error of the float64 ones."""
 
 import numpy as np
 import pytest
-from unopush.core.dataset import PushDataset
-from unopush.core.gp import FLOAT32_TOLERANCE, PushModels, predict_columns
+from unopush.bench.mpc import synthetic_models
+from unopush.core.gp import FLOAT32_TOLERANCE, predict_columns
 from unopush.core.mpc import MPCConfig, mpc_control, prepare_reference
 from unopush.core.trajectories import circle
 from unopush.errors import ModelError
 
 
-def make_models(n, seed):
-    rng = np.random.default_rng(seed)
-    ds = PushDataset()
-    for _ in range(n):
-        u = np.array([rng.uniform(0, 2 * np.pi), rng.uniform(-0.2, 0.2)])
-        g = np.array([-0.004 * np.cos(u.sum()), -0.004 * np.sin(u.sum()), 0.03 * u[1]])
-        ds.append(u, g + rng.normal(0, 1e-4, 3))
-    return PushModels().fit(ds, rng=rng)
-
-
 @pytest.fixture(scope="module")
 def models():
-    return make_models(50, 0)
+    return synthetic_models(50, 0)
 
 
 def test_float32_kernels_pass_the_check_and_predict_within_tolerance(models):

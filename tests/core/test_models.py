@@ -4,22 +4,16 @@ import json
 
 import numpy as np
 import pytest
-from unopush.core.dataset import PushDataset
 from unopush.core.gp import PushModels
 from unopush.core.mpc import MPCConfig, clamp_motions, mpc_control, naive_mpc_control
 from unopush.core.se2 import relative_xyt
+from unopush.core.synthetic import analytic_push_dataset
 from unopush.core.trajectories import circle
 from unopush.errors import ModelError
 
 
 def make_dataset(n=20, seed=0):
-    rng = np.random.default_rng(seed)
-    ds = PushDataset()
-    for _ in range(n):
-        u = np.array([rng.uniform(0, 2 * np.pi), rng.uniform(-0.2, 0.2)])
-        g = np.array([-0.003 * np.cos(u.sum()), -0.003 * np.sin(u.sum()), 0.02 * u[1]])
-        ds.append(u, g + rng.normal(0, 1e-4, 3))
-    return ds
+    return analytic_push_dataset(n, np.random.default_rng(seed), push_m=0.003, turn_per_beta=0.02)
 
 
 @pytest.fixture(scope="module")

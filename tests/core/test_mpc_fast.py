@@ -10,7 +10,6 @@
 import numpy as np
 import pytest
 from unopush.core.controls import control_distance
-from unopush.core.dataset import PushDataset
 from unopush.core.gp import PushModels, predict_columns
 from unopush.core.mpc import (
     MPCConfig,
@@ -23,17 +22,12 @@ from unopush.core.mpc import (
     prepare_reference,
 )
 from unopush.core.se2 import nearest_waypoint, wrap_angle
+from unopush.core.synthetic import analytic_push_dataset
 from unopush.core.trajectories import circle
 
 
 def make_dataset(n, seed):
-    rng = np.random.default_rng(seed)
-    ds = PushDataset()
-    for _ in range(n):
-        u = np.array([rng.uniform(0, 2 * np.pi), rng.uniform(-0.2, 0.2)])
-        g = np.array([-0.004 * np.cos(u.sum()), -0.004 * np.sin(u.sum()), 0.03 * u[1]])
-        ds.append(u, g + rng.normal(0, 1e-4, 3))
-    return ds
+    return analytic_push_dataset(n, np.random.default_rng(seed))
 
 
 @pytest.fixture(scope="module")

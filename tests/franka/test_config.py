@@ -34,8 +34,8 @@ def test_config_file_nested_and_overrides(tmp_path):
 
 
 @pytest.mark.parametrize("data, why", [
-    ({"bogus": 1}, "bogus: unknown field"),
-    ({"table_pose": {"w": 1}}, "table_pose.w: unknown field"),
+    ({"bogus": 1}, "bogus: unknown option"),
+    ({"table_pose": {"w": 1}}, "table_pose.w: unknown option"),
     ({"speed_limit_mps": "fast"}, "expected a number"),
     ({"relative_dynamics_factor": 2.0}, "relative_dynamics_factor"),
     ({"default_speed_mps": 0.2}, "default_speed_mps above"),

@@ -16,21 +16,16 @@ from dataclasses import replace
 
 import numpy as np
 
-from unopush.core.dataset import PushDataset
 from unopush.core.gp import PushModels
 from unopush.core.mpc import MPCConfig, mpc_control, naive_mpc_control, prepare_reference
+from unopush.core.synthetic import analytic_push_dataset
 from unopush.core.trajectories import circle
 
 
 def synthetic_models(n: int, seed: int = 0) -> PushModels:
-    """Models fitted on n samples of a simple analytic push response (bench input only)."""
+    """Models fitted on n samples of ``analytic_push_dataset`` (bench input only)."""
     rng = np.random.default_rng(seed)
-    ds = PushDataset()
-    for _ in range(n):
-        u = np.array([rng.uniform(0, 2 * np.pi), rng.uniform(-0.2, 0.2)])
-        g = np.array([-0.004 * np.cos(u.sum()), -0.004 * np.sin(u.sum()), 0.03 * u[1]])
-        ds.append(u, g + rng.normal(0, 1e-4, 3))
-    return PushModels().fit(ds, rng=rng)
+    return PushModels().fit(analytic_push_dataset(n, rng), rng=rng)
 
 
 def _times(fns, reps: int, block: int = 10) -> list[np.ndarray]:

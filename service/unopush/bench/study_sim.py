@@ -1,5 +1,6 @@
 """`unopush study sim [--json] [--objects A,B,C,D] [--settings 1,2,3,4] [--N 10] [--Q 50] [--L 20]
-[--perception] [--radius 0.15]`: the paper's transfer study on the PyBullet simulation, end to end.
+[--perception] [--radius 0.15] [--service-config FILE]`: the paper's transfer study on the PyBullet
+simulation, end to end.
 
 Starts the whole stack (router, lockstep sim, service; the perception sidecar with ``--perception``,
 otherwise the sim's true poses and no rendering, which is much faster), learns a model on X from N
@@ -68,7 +69,7 @@ def _learn(client: Client, obj: str, name: str, args) -> None:
 
 def run(args) -> dict:
     config = StackConfig(lockstep=True, object="X", perception=args.perception, camera=args.perception,
-                         store_dir=args.store, runs_dir=args.runs)
+                         store_dir=args.store, runs_dir=args.runs, service_config=args.service_config)
     runs = []
     with Stack(config, echo=args.verbose) as stack:
         cli = argparse.Namespace(connect=stack.endpoint, prefix=config.prefix)
@@ -101,7 +102,8 @@ def run(args) -> dict:
         summary[f"#{setting}"] = {"completed": f"{len(done)}/{len(rows)}",
                                   "mean_mae_mm": round(statistics.fmean(done), 3) if done else None}
     return {"study": "sim", "N": args.N, "Q": args.Q, "L": args.L, "radius_m": args.radius,
-            "pose_source": "perception" if args.perception else "truth", "runs": runs, "summary": summary}
+            "pose_source": "perception" if args.perception else "truth", "service_config": args.service_config,
+            "runs": runs, "summary": summary}
 
 
 def main(argv: list[str]) -> int:
@@ -116,6 +118,8 @@ def main(argv: list[str]) -> int:
     p.add_argument("--radius", type=float, default=0.15)
     p.add_argument("--perception", action="store_true", help="poses from the C++ sidecar on rendered frames")
     p.add_argument("--timeout", type=float, default=900.0, help="s per goal")
+    p.add_argument("--service-config", help="ServiceConfig JSON for the service, e.g. "
+                   '{"loop": {"rollout_precision": "float64"}} in a file')
     p.add_argument("--store", default="runs/study-models")
     p.add_argument("--runs", default="runs/study")
     p.add_argument("--json", action="store_true")

@@ -115,3 +115,18 @@ class SyntheticPushWorld:
             if budget <= 1e-12:
                 break
         return self.pose.copy(), self.pusher.copy()
+
+
+def analytic_push_dataset(n: int, rng: np.random.Generator, push_m: float = 0.004, turn_per_beta: float = 0.03):
+    """A SYNTHETIC data set of n pushes for model and MPC tests and benchmarks: random controls
+    (alpha uniform on the circle, beta in [-0.2, 0.2] rad) mapped by a smooth closed-form response,
+    a ``push_m`` push along alpha + beta turning the object by ``turn_per_beta * beta`` rad, with
+    1e-4 (m, m, rad) noise. Draws from ``rng`` (so a caller may keep using it, e.g. for the fit)."""
+    from unopush.core.dataset import PushDataset
+
+    ds = PushDataset()
+    for _ in range(n):
+        u = np.array([rng.uniform(0, 2 * np.pi), rng.uniform(-0.2, 0.2)])
+        g = np.array([-push_m * np.cos(u.sum()), -push_m * np.sin(u.sum()), turn_per_beta * u[1]])
+        ds.append(u, g + rng.normal(0, 1e-4, 3))
+    return ds

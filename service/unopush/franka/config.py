@@ -7,9 +7,8 @@ yaw of its x axis about base z). ``z`` is the height of the table surface in the
 
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +18,7 @@ from unopush.endpoint.guard import Workspace
 from unopush.errors import ConfigError
 from unopush.protocol import DEFAULT_PREFIX
 from unopush.transport.session import DEFAULT_ENDPOINT
+from unopush.typed_config import merge, read_json
 
 
 @dataclass(frozen=True)
@@ -99,44 +99,11 @@ class FrankaConfig:
         return asdict(self)
 
 
-def _build(cls: type, data: Any, where: str) -> Any:
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where or 'config'}: expected a JSON object")
-    known = {f.name: f for f in fields(cls)}
-    kw: dict[str, Any] = {}
-    default = cls()
-    for key, value in data.items():
-        if key not in known:
-            raise ConfigError(f"{where}{key}: unknown field")
-        current = getattr(default, key)
-        if is_dataclass(current):
-            kw[key] = _build(type(current), value, f"{where}{key}.")
-        elif isinstance(current, tuple):
-            if not isinstance(value, list) or len(value) != len(current):
-                raise ConfigError(f"{where}{key}: expected a list of {len(current)}")
-            kw[key] = tuple(float(v) for v in value)
-        elif isinstance(current, float):
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ConfigError(f"{where}{key}: expected a number")
-            kw[key] = float(value)
-        elif isinstance(current, str):
-            if not isinstance(value, str):
-                raise ConfigError(f"{where}{key}: expected a string")
-            kw[key] = value
-        else:
-            kw[key] = value
-    return replace(default, **kw)
-
-
 def load_config(path: str | Path | None = None, **overrides: Any) -> FrankaConfig:
     """Defaults, then the JSON file (same field names, nested ``table_pose`` / ``workspace``), then
     the non-None ``overrides`` (from the command line)."""
     cfg = FrankaConfig()
     if path is not None:
-        try:
-            data = json.loads(Path(path).read_text())
-        except (OSError, ValueError) as exc:
-            raise ConfigError(f"cannot read {path}: {exc}") from exc
-        cfg = _build(FrankaConfig, data, "")
+        cfg = merge(cfg, read_json(path))
     cfg = replace(cfg, **{k: v for k, v in overrides.items() if v is not None})
     return cfg.validate()

@@ -5,14 +5,14 @@ A JSON file (``--config``) overrides the defaults, command-line options override
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 from unopush.errors import ConfigError
 from unopush.protocol import DEFAULT_PREFIX
 from unopush.transport.session import ZenohConfig
+from unopush.typed_config import merge, read_json
 
 
 @dataclass(frozen=True)
@@ -45,40 +45,13 @@ class ServiceConfig:
     pose_sources: tuple[str, ...] = ("perception", "truth")  # accepted ObjectPose.source values
 
 
-def _merge(obj: Any, data: dict[str, Any], where: str) -> Any:
-    known = {f.name: f for f in fields(obj)}
-    changes: dict[str, Any] = {}
-    for key, value in data.items():
-        if key not in known:
-            raise ConfigError(f"{where}{key}: unknown option")
-        current = getattr(obj, key)
-        if hasattr(current, "__dataclass_fields__"):
-            if not isinstance(value, dict):
-                raise ConfigError(f"{where}{key}: must be an object")
-            changes[key] = _merge(current, value, f"{where}{key}.")
-        elif isinstance(current, Path):
-            changes[key] = Path(value)
-        elif isinstance(current, tuple):
-            changes[key] = tuple(value)
-        else:
-            if isinstance(current, bool) != isinstance(value, bool) or (
-                    isinstance(current, (int, float)) and not isinstance(value, (int, float))):
-                raise ConfigError(f"{where}{key}: expected {type(current).__name__}, got {value!r}")
-            changes[key] = type(current)(value) if isinstance(current, float) else value
-    return replace(obj, **changes)
-
-
 def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> ServiceConfig:
     """Defaults ← JSON file ← overrides (nested dicts, same shape as the dataclasses)."""
     config = ServiceConfig()
     if path is not None:
-        try:
-            data = json.loads(Path(path).read_text())
-        except (OSError, ValueError) as exc:
-            raise ConfigError(f"cannot read config {path}: {exc}") from exc
-        config = _merge(config, data, "")
+        config = merge(config, read_json(path))
     if overrides:
-        config = _merge(config, overrides, "")
+        config = merge(config, overrides)
     if config.loop.rate_hz <= 0 or config.loop.pose_stale_s <= 0:
         raise ConfigError("loop.rate_hz and loop.pose_stale_s must be positive")
     if config.loop.rollout_precision not in ("float32", "float64"):

@@ -41,6 +41,7 @@ class StackConfig:
     extra_sim_args: list[str] = field(default_factory=list)
     franka_host: str | None = None       # set: the Franka bridge instead of the sim, service in wall-clock mode
     franka_config: Path | None = None    # FrankaConfig JSON (docs/franka.md)
+    service_config: Path | None = None   # ServiceConfig JSON for `unopush serve --config` (docs/service.md)
     ready_timeout_s: float = 90.0
 
 
@@ -128,6 +129,8 @@ class Stack:
             serve = [*UNOPUSH, "serve", *common, "--store", str(c.store_dir), "--runs", str(c.runs_dir)]
             if c.lockstep and c.franka_host is None:
                 serve.append("--lockstep")
+            if c.service_config is not None:
+                serve += ["--config", str(c.service_config)]
             self._start("service", serve)
         except BaseException:
             self.stop()
