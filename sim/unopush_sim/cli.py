@@ -47,7 +47,8 @@ def serve_parser() -> argparse.ArgumentParser:
                       help="pace physics with the wall clock")
     ap.add_argument("--tick-s", type=float, default=d.tick_s, help="lockstep tick of sim time (s)")
     ap.add_argument("--lockstep-timeout-s", type=float, default=d.lockstep_timeout_s,
-                    help="wall time to wait for a ClockAck before stepping anyway (0: never wait)")
+                    help="no lease holder: re-announce an unacknowledged tick after this wall time, "
+                    "without physics (0: free running, physics without acks)")
     ap.add_argument("--lockstep-holder-timeout-s", type=float, default=d.lockstep_holder_timeout_s,
                     help="the same while a client holds the lease (default %(default)s s)")
     ap.add_argument("--camera-hz", type=float, default=d.camera_hz, help="realtime frame rate")

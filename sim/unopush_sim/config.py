@@ -52,7 +52,7 @@ class SimConfig:
     seed: int = 0
     mode: str = "lockstep"           # lockstep | realtime
     tick_s: float = 0.05             # lockstep tick of sim time
-    lockstep_timeout_s: float = 1.0  # wall time to wait for a ClockAck before stepping anyway (no lease holder)
+    lockstep_timeout_s: float = 1.0  # no lease holder: re-announce an unacked tick after this (no physics; 0: free run)
     lockstep_holder_timeout_s: float = 10.0  # the same while a client holds the lease (determinism under load)
     camera_hz: float = 20.0          # realtime rendering rate
     camera: bool = True              # False: no rendering (--no-camera)

@@ -299,10 +299,12 @@ class SimEndpoint:
             self._publish_state()
             self.pub_clock.put(Clock(tick=tick, sim_time_s=self.scene.sim_time, tick_s=cfg.tick_s).to_bytes())
             self.counters["ticks"] += 1
-            reset = self._wait_ack(tick)
+            outcome = self._wait_ack(tick)
             if self._stop.is_set():
                 break
-            if not reset:
+            if outcome == "idle":  # nobody acked nor holds the lease: time stands still, tick n is re-announced
+                continue
+            if outcome != "reset":
                 self._apply_cmds()
                 for k in range(n_steps):
                     self._physics_step()
@@ -314,28 +316,31 @@ class SimEndpoint:
                 next_status = time.monotonic() + STATUS_PERIOD_S
                 self._heartbeat()
 
-    def _wait_ack(self, tick: int) -> bool:
-        """Wait for ClockAck{tick >= n}; return True if a reset happened meanwhile (no physics then).
-
-        While a client holds the lease the wait is ``lockstep_holder_timeout_s`` (long): a loaded
-        machine must not advance physics before the commanding client's command for this tick has
-        arrived. Without a holder, ``lockstep_timeout_s`` keeps an unattended sim ticking."""
+    def _wait_ack(self, tick: int) -> str:
+        """Wait for ClockAck{tick >= n}. Returns "acked"; "reset" if a reset happened meanwhile (no
+        physics then, the next tick shows the new scene); "timeout" if a lease holder did not ack
+        within ``lockstep_holder_timeout_s`` (long: a loaded machine must not advance physics before
+        the holder's command for the tick arrived; physics steps anyway so a stuck client cannot
+        freeze the robot's motion forever); "idle" if nobody acked within ``lockstep_timeout_s``
+        while nobody holds the lease: the tick is re-announced without physics, so an unattended
+        sim stands still and a goal always starts from the scene its reset left (runs repeat).
+        ``lockstep_timeout_s = 0`` keeps the free-running mode: physics steps without waiting."""
         start = time.monotonic()
         while not self._stop.is_set():
-            budget = (self.cfg.lockstep_holder_timeout_s if self.guard.holder is not None
-                      else self.cfg.lockstep_timeout_s)
+            holder = self.guard.holder is not None
+            budget = self.cfg.lockstep_holder_timeout_s if holder else self.cfg.lockstep_timeout_s
             with self._ack:
                 if self._ack_tick >= tick:
-                    return False
+                    return "acked"
                 left = start + budget - time.monotonic()
                 if left <= 0:
                     self.counters["lockstep_timeouts"] += 1
-                    return False
+                    return "timeout" if holder or budget <= 0 else "idle"  # 0: free running
                 self._ack.wait(min(WAIT_SLICE_S * 4, left))
             if self._process_resets():
-                return True
+                return "reset"
             self._check_lease()
-        return False
+        return "acked"
 
     def _run_realtime(self) -> None:
         cfg = self.cfg

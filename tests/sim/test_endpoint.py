@@ -188,6 +188,30 @@ def test_same_seed_gives_identical_truth(client):
     assert runs[0] == runs[1]
 
 
+def test_unattended_sim_stands_still(client):
+    """Lockstep without a lease holder and without acks: the pending tick is announced again every
+    ``--lockstep-timeout-s`` (1 s here) and neither time nor the scene moves."""
+    client.auto_ack = False
+    try:
+        assert client.release().reason == "released"
+        time.sleep(0.3)
+        before = client.truth()
+        with client.lock:
+            seen = len(client.clocks)
+        time.sleep(2.6)
+        with client.lock:
+            later = client.clocks[seen:]
+        after = client.truth()
+        assert len(later) >= 2, later
+        assert len({c.tick for c in later}) == 1 and len({c.sim_time_s for c in later}) == 1, later
+        assert (after.x, after.y, after.theta, after.stamp_s) == (before.x, before.y, before.theta, before.stamp_s)
+    finally:
+        assert client.acquire().granted
+        client.auto_ack = True
+        client.ack(client.last_tick())
+    client.wait_clock(later[-1].tick)  # acknowledged: time moves again
+
+
 def test_invalid_spec_via_reset_and_cli(client, mod_router, mod_keys, tmp_path):
     bad = json.loads(json.dumps(specs.builtin_spec_data("X")))
     bad["parts"].append({"kind": "box", "size_m": [0.1, 0.1], "offset_m": [0, 0, 0.05]})

@@ -22,7 +22,7 @@ from unopush.core.gp import PushModels
 from unopush.core.mpc import MPCConfig
 from unopush.core.session import Explorer, TickInput, TickOutput, Tracker
 from unopush.errors import EndpointError, ModelError, SafetyStop, UnoPushError
-from unopush.protocol import Goal, GoalFeedback, GoalResult, Keys, ModelSummary, ObjectPose
+from unopush.protocol import EeState, Goal, GoalFeedback, GoalResult, Keys, ModelSummary, ObjectPose
 from unopush.service.config import ServiceConfig
 from unopush.service.endpoint import EndpointClient
 from unopush.service.model_store import ModelStore
@@ -37,6 +37,9 @@ log = logging.getLogger(__name__)
 MAX_MISSED_POSES = 5
 # at most this many ticks (3 s at 20 Hz) are given to the final retract
 RETRACT_TICKS = 60
+# re-optimised hyper-parameters are adopted this many ticks after the re-optimisation starts
+# (in lockstep the loop waits for it then, so a run does not depend on how fast the fit was)
+REOPTIMISE_ADOPT_TICKS = 10
 
 
 @dataclass
@@ -99,6 +102,7 @@ class GoalRun:
         self._error_n = 0
         self._reoptimising: asyncio.Future | None = None
         self._reoptimised = 0
+        self._reoptimise_due_tick = 0
         self.reoptimisations = 0
         self.pose_source = ""
         self.started = time.monotonic()
@@ -251,6 +255,18 @@ class GoalRun:
             raise SafetyStop(f"object poses stale: last pose {age} (bound {loop_cfg.pose_stale_s} s)")
         return current.value, 0
 
+    async def _tick_state(self, tick) -> EeState | None:
+        """The end-effector state of this tick. In lockstep the sim publishes it just before the
+        clock, but on another key, so it may arrive after the clock: wait for it (else a tick would
+        sometimes see the previous state and runs would not repeat); fall back to the newest."""
+        state = self.ctx.endpoint.state
+        if tick.lockstep:
+            wait_s = self.ctx.config.loop.lockstep_pose_wait_s
+            ee = await state.wait_for(lambda s: s.stamp_s >= tick.time_s - 1e-6, wait_s)
+            if ee is not None:
+                return ee
+        return state.value
+
     async def _drive(self, stepper: Explorer | Tracker, ticker: Ticker,
                      reference: trajectories.Reference | None = None) -> None:
         ctx, goal = self.ctx, self.goal
@@ -264,13 +280,15 @@ class GoalRun:
             tick = await ticker.next()
             try:
                 pose, missed = await self._fresh_pose(tick, missed)
-                ee = ctx.endpoint.state.value
+                ee = await self._tick_state(tick)
                 if ee is None:
                     raise SafetyStop("no end-effector state from the endpoint")
                 self.pose_source = pose.source
                 self.pose_age_ms.append(max(0.0, (time.time() - pose.publish_wall_s) * 1e3))
                 inp = TickInput(object_pose=np.array([pose.x, pose.y, pose.theta]),
                                 pusher_xy=np.array(ee.position[:2]), time_s=tick.time_s)
+                if tick.lockstep and self._reoptimising is not None and self.ticks >= self._reoptimise_due_tick:
+                    await asyncio.wait({self._reoptimising})  # lockstep: adopt at a fixed tick, so runs repeat
                 t0 = time.perf_counter()
                 out: TickOutput = await asyncio.to_thread(self._tick_in_thread, stepper, inp)
                 self.compute_ms.append((time.perf_counter() - t0) * 1e3)
@@ -311,6 +329,7 @@ class GoalRun:
         due = stepper.pushes_done // every
         if due > self._reoptimised and self._reoptimising is None:
             self._reoptimised = due
+            self._reoptimise_due_tick = self.ticks + REOPTIMISE_ADOPT_TICKS
             snapshot, dataset = stepper.models.copy(), stepper.dataset.copy()
             self._reoptimising = asyncio.ensure_future(
                 asyncio.to_thread(lambda: snapshot.fit(dataset, optimise=True)))
@@ -318,7 +337,8 @@ class GoalRun:
     def _tick_in_thread(self, stepper, inp: TickInput) -> TickOutput:
         """One core tick (worker thread); adopts freshly re-optimised models first."""
         fut = self._reoptimising
-        if isinstance(stepper, Tracker) and fut is not None and fut.done():
+        if (isinstance(stepper, Tracker) and fut is not None and fut.done()
+                and self.ticks >= self._reoptimise_due_tick):
             self._reoptimising = None
             if fut.exception() is None:
                 stepper.models = fut.result().refit(stepper.dataset)
