@@ -8,12 +8,11 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import signal
 import sys
-import threading
 from dataclasses import replace
 from pathlib import Path
 
+from unopush.endpoint.process import serve_until_signal
 from unopush.errors import SpecError, TransportError
 from unopush.protocol import DEFAULT_PREFIX, Keys, SimReset, SimResetReply, TruthPose, decode
 from unopush.transport.session import DEFAULT_ENDPOINT, ZenohConfig, open_session
@@ -94,35 +93,30 @@ def serve(argv: list[str]) -> int:
     from unopush_sim.endpoint import SimEndpoint  # PyBullet and Zenoh only when serving
 
     ep = SimEndpoint(cfg, spec)
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    try:
-        ep.start()
-    except TransportError as exc:
-        print(f"unopush sim: {exc}", file=sys.stderr)
-        return 3
-    print(f"READY sim {cfg.prefix}", flush=True)
-    try:
-        while not stop.is_set() and ep.thread.is_alive():
-            stop.wait(0.2)
-    finally:
-        ep.stop()
+    rc = serve_until_signal("sim", ep, f"READY sim {cfg.prefix}", lambda: ep.thread.is_alive())
+    if rc != 0:
+        return rc
     if ep._error is not None:
         print(f"unopush sim: physics failed: {ep._error}", file=sys.stderr)
         return 1
     return 0
 
 
-def _get_one(connect: str, key: str, payload: bytes | None) -> bytes | None:
-    s = open_session(ZenohConfig(connect=connect))
+def _ask_sim(a: argparse.Namespace, key: str, payload: bytes | None) -> bytes | None:
+    """The first reply of the simulator on ``key``, or None after printing why there is none."""
+    try:
+        s = open_session(ZenohConfig(connect=a.connect))
+    except TransportError as exc:
+        print(f"no simulator: {exc}")
+        return None
     try:
         for reply in s.get(key, payload=payload, timeout=QUERY_TIMEOUT_S):
             if reply.ok is not None:
                 return reply.ok.payload.to_bytes()
-        return None
     finally:
         s.close()
+    print(f"no simulator answered on {key}")
+    return None
 
 
 def reset_main(argv: list[str]) -> int:
@@ -144,13 +138,8 @@ def reset_main(argv: list[str]) -> int:
             print("refused: file: a spec must be a JSON object")
             return EXIT_REFUSED
         req = SimReset(spec=data, pose=a.pose, seed=a.seed)
-    try:
-        raw = _get_one(a.connect, Keys(a.prefix).sim_reset, req.to_bytes())
-    except TransportError as exc:
-        print(f"no simulator: {exc}")
-        return EXIT_NO_SIM
+    raw = _ask_sim(a, Keys(a.prefix).sim_reset, req.to_bytes())
     if raw is None:
-        print(f"no simulator answered on {Keys(a.prefix).sim_reset}")
         return EXIT_NO_SIM
     rep = decode(SimResetReply, raw)
     if not rep.ok:
@@ -165,13 +154,8 @@ def truth_main(argv: list[str]) -> int:
     _common(ap)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
-    try:
-        raw = _get_one(a.connect, Keys(a.prefix).sim_truth, None)
-    except TransportError as exc:
-        print(f"no simulator: {exc}")
-        return EXIT_NO_SIM
+    raw = _ask_sim(a, Keys(a.prefix).sim_truth, None)
     if raw is None:
-        print(f"no simulator answered on {Keys(a.prefix).sim_truth}")
         return EXIT_NO_SIM
     t = decode(TruthPose, raw)
     if a.json:

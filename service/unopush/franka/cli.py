@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import sys
-import threading
 
-from unopush.errors import ConfigError, TransportError
+from unopush.endpoint.process import serve_until_signal
+from unopush.errors import ConfigError
 from unopush.protocol import DEFAULT_PREFIX
 from unopush.transport.session import DEFAULT_ENDPOINT
 
@@ -49,20 +48,10 @@ def main(argv: list[str]) -> int:
     from unopush.franka.bridge import FrankaBridge  # Zenoh (and franky, on the robot thread) only when serving
 
     bridge = FrankaBridge(cfg)
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    try:
-        bridge.start()
-    except TransportError as exc:
-        print(f"unopush franka: {exc}", file=sys.stderr)
-        return 3
-    if not bridge.connected:
-        print(f"unopush franka: robot {cfg.host} not reachable yet ({bridge.fault}); retrying", flush=True)
-    print(f"READY franka {cfg.prefix}", flush=True)
-    try:
-        while not stop.is_set() and bridge.thread is not None and bridge.thread.is_alive():
-            stop.wait(0.2)
-    finally:
-        bridge.stop()
-    return 0
+
+    def announce() -> None:
+        if not bridge.connected:
+            print(f"unopush franka: robot {cfg.host} not reachable yet ({bridge.fault}); retrying", flush=True)
+
+    return serve_until_signal("franka", bridge, f"READY franka {cfg.prefix}",
+                              lambda: bridge.thread is not None and bridge.thread.is_alive(), announce)
