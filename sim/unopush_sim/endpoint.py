@@ -208,6 +208,7 @@ class SimEndpoint:
     def _do_reset(self, spec: specs.ObjectSpec, pose: tuple, seed: int | None) -> None:
         sc = self.scene
         home = sc.home()
+        sc.reset_arm(home)
         sc.set_tip_target(home)
         sc._tip_prev = home.copy()
         sc.load_object(spec, pose)

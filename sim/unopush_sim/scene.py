@@ -166,11 +166,22 @@ class Scene:
             if link != self.rod_link:
                 p.setCollisionFilterGroupMask(self.robot, link, 0, 0, physicsClientId=c)
         self._zero_friction(self.robot, self.rod_link, lateral=1.0)
+        self.orn_down = p.getQuaternionFromEuler([math.pi, 0, 0])
+        self.reset_arm()
+
+    def reset_arm(self, tip: np.ndarray | None = None) -> None:
+        """Joints back to the rest configuration, at rest, then (``tip`` given) solved by IK from
+        there to put the pusher tip at ``tip``. IK starts from the current joints, so a reset that
+        kept them would make the next run depend on the previous one (below IK_TOL_M, but contact
+        amplifies it)."""
+        if not self.cfg.arm:
+            return
         rest = list(PANDA_REST) + [0.02, 0.02]
         for j, q in zip(self.joints, rest, strict=True):
-            p.resetJointState(self.robot, j, q, physicsClientId=c)
+            p.resetJointState(self.robot, j, q, 0.0, physicsClientId=self.cid)
         self.q = np.array(rest)
-        self.orn_down = p.getQuaternionFromEuler([math.pi, 0, 0])
+        if tip is not None:
+            self.q = self._ik(np.asarray(tip, dtype=float))
 
     def _build_free_pusher(self) -> None:
         c = self.cid
