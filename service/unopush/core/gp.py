@@ -330,7 +330,7 @@ class PushModels:
     def rollout_kernels(self, precision: str = "float64") -> RolloutKernels:
         """The precomputed arrays of the batched hot path (see ``RolloutKernels``).
 
-        ``precision="float32"`` returns float32 arrays (about 1.6x faster rollouts) if they pass a
+        ``precision="float32"`` returns float32 arrays (about 1.5x faster rollouts) if they pass a
         check against float64 made once per (re)fit, else the float64 arrays: on probe points (the
         training inputs plus 64 seeded random controls and their predicted motions) no output may
         deviate by more than ``FLOAT32_TOLERANCE``. float32 loses precision in the GP mean's sum of
