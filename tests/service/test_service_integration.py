@@ -114,6 +114,8 @@ async def test_feedback_flows_a_second_goal_is_busy_and_cancel_stops_the_pusher(
         seen = [await asyncio.wait_for(feedback.get(), 10.0) for _ in range(20)]
         assert [f["tick"] for f in seen] == sorted(f["tick"] for f in seen)
         assert {f["state"] for f in seen} <= {"tracking"} and all(f["goal_id"] == first["goal_id"] for f in seen)
+        detail = (await client.query(stack.keys.status("service")))["detail"]
+        assert detail["active_goal"] == first["goal_id"] and detail["rollout_precision"] == "float32"
         second = await client.send(goal(models={"source": "model", "name": learned}))
         assert second["accepted"] is False and second["code"] == "busy"
         cancel = await client.cancel(first["goal_id"])

@@ -203,6 +203,7 @@ class ControlService:
             timing={"tick_compute_ms_p50": percentile(compute, 50), "tick_compute_ms_p99": percentile(compute, 99),
                     "pose_age_ms_p50": percentile(ages, 50), "command_ms_p50": percentile(latency, 50)},
             detail={"active_goal": runs[0].goal.goal_id if runs else None,
+                    "rollout_precision": runs[0].rollout_precision if runs else None,
                     "clock": self.config.loop.clock, "peers": dict(self.peers.alive),
                     "pose": None if self.poses.value is None else self.poses.value.to_dict()})
 

@@ -104,6 +104,7 @@ class GoalRun:
         self._reoptimised = 0
         self._reoptimise_due_tick = 0
         self.reoptimisations = 0
+        self.rollout_precision: str | None = None  # what the MPC's rollouts run in (float32 check)
         self.pose_source = ""
         self.started = time.monotonic()
         self.task: asyncio.Task | None = None
@@ -343,4 +344,19 @@ class GoalRun:
             if fut.exception() is None:
                 stepper.models = fut.result().refit(stepper.dataset)
                 self.reoptimisations += 1
-        return stepper.tick(inp)
+        out = stepper.tick(inp)
+        if isinstance(stepper, Tracker):
+            self._note_precision(stepper.models)
+        return out
+
+    def _note_precision(self, models) -> None:
+        """Track the rollout precision (a float32 check that fails makes the MPC run in float64
+        until a refit passes it again) and log the changes."""
+        precision = self.mpc_cfg.kernel_precision
+        if precision == "float32" and hasattr(models, "rollout_kernels"):
+            kern = models.rollout_kernels("float32")
+            precision = str(kern.dtype)
+            if precision == "float64" and self.rollout_precision != "float64":
+                log.warning("goal %s: the models fail the float32 check; MPC rollouts run in float64",
+                            self.goal.goal_id)
+        self.rollout_precision = precision
