@@ -9,6 +9,7 @@ BENCHES = {
     "mpc": "unopush.bench.mpc",
     "tick": "unopush.bench.tick",
     "sim": "unopush_sim.bench",
+    "reach": "unopush_sim.reach",
     "perception": "unopush.bench.perception",
 }
 
