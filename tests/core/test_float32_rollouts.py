@@ -4,9 +4,8 @@ MPC's costs and choices stay within the float32 error of the float64 ones."""
 import numpy as np
 import pytest
 from unopush.bench.mpc import synthetic_models
+from unopush.bench.precision import precision_pairs, regret_and_deviation
 from unopush.core.gp import FLOAT32_TOLERANCE, predict_columns
-from unopush.core.mpc import MPCConfig, mpc_control, prepare_reference
-from unopush.core.trajectories import circle
 from unopush.errors import ModelError
 
 
@@ -44,19 +43,9 @@ def test_ill_conditioned_models_fall_back_to_float64(models):
 
 @pytest.mark.parametrize("cost", ["paper", "progress"])
 def test_float32_mpc_stays_close_to_float64(models, cost):
-    ref = circle(0.15, spacing=0.0024).points
-    prepared = prepare_reference(ref)
-    regrets, deviations = [], []
-    for seed in range(40):
-        r0 = np.random.default_rng(1000 + seed)
-        j = int(r0.integers(0, len(ref) - 1))
-        pose = np.array([*(ref[j, :2] + r0.normal(0, 0.003, 2)), r0.normal(0, 0.3)])
-        u_prev = np.array([r0.uniform(-3, 3), r0.uniform(-0.2, 0.2)])
-        a, b = (mpc_control(pose, ref, j, models, MPCConfig(samples=200, cost=cost, kernel_precision=p),
-                            np.random.default_rng(seed), prepared, u_prev) for p in ("float64", "float32"))
-        assert b.control.dtype == np.float64 and b.best_rollout.dtype == np.float64
-        regrets.append(a.costs[int(np.argmin(b.costs))] - a.costs.min())  # float32's choice, float64's cost
-        deviations.append(np.median(np.abs(a.costs - b.costs)))
+    pairs = precision_pairs(models, cost, states=40)
+    assert all(b.control.dtype == np.float64 and b.best_rollout.dtype == np.float64 for _, b in pairs)
+    regrets, deviations = regret_and_deviation(pairs)  # float32's choice under float64's costs
     # costs are sums of 20 distances (m); float32 rollouts drift by micrometres
     assert np.median(deviations) < 2e-5
     # "paper" is continuous in the poses; "progress" jumps by a waypoint's progress (1.2 mm) when a

@@ -57,8 +57,8 @@ def test_transfer_to_box_completes_with_recovery(seed):
     """Models from X transferred to box B with online update (setting #2): with the defaults the
     run completes, using recoveries, and does better than the paper-like loop (no recovery,
     epsilon 0.05), which runs away or ends with a larger MAE. The loop is chaotic: which seeds run
-    away depends on rounding (float64 rollouts: seeds 1 and 5 of 0-5; float32: none, MAE 3.5-10 mm
-    against 3.5-5.1 mm with recovery), so the test compares rather than expecting a run-away."""
+    away depends on rounding (`unopush bench precision --closed-loop`: float64 rollouts seeds 1 and 5
+    of 0-5, float32 none), so the test compares rather than expecting a run-away."""
     models = explore(CYLINDER_X, 10, seed)
     old = replace(TrackerConfig(), recovery_controls=0, update_epsilon=None, forget_after=0)
     base = track(models, BOX_B, True, seed, MPCConfig(), tracker_cfg=old)

@@ -8,6 +8,7 @@ import sys
 BENCHES = {
     "mpc": "unopush.bench.mpc",
     "tick": "unopush.bench.tick",
+    "precision": "unopush.bench.precision",
     "sim": "unopush_sim.bench",
     "reach": "unopush_sim.reach",
     "perception": "unopush.bench.perception",

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import copy as _copy
 import warnings
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 from scipy.linalg import cho_solve, cholesky, solve_triangular
@@ -228,10 +228,10 @@ class RolloutKernels:
     def dtype(self) -> np.dtype:
         return self.forward[0].dtype
 
-    def astype(self, dtype, error_ratio: float) -> RolloutKernels:
+    def astype(self, dtype) -> RolloutKernels:
         f, i = self.forward, self.inverse
         return RolloutKernels((f[0].astype(dtype), f[1].astype(dtype)), (i[0].astype(dtype), i[1].astype(dtype)),
-                              self.beta_limit, error_ratio)
+                              self.beta_limit)
 
 
 # A float32 copy of the rollout kernels is used only if no output deviates from float64 by more
@@ -353,10 +353,10 @@ class PushModels:
         U = np.concatenate([self._dataset.controls,
                             np.stack([rng.uniform(-np.pi, np.pi, 64), rng.uniform(-lim, lim, 64)], 1)])
         G = np.concatenate([self._dataset.motions, self.forward(U), np.zeros((1, 3))])
-        k32 = k64.astype(np.float32, 0.0)
+        k32 = k64.astype(np.float32)
         ratio = max(_deviation(k64.forward, k32.forward, self._control_rows(U), FLOAT32_TOLERANCE["forward"]),
                     _deviation(k64.inverse, k32.inverse, self._motion_rows(G), FLOAT32_TOLERANCE["inverse"]))
-        return RolloutKernels(k32.forward, k32.inverse, k32.beta_limit, ratio) if ratio <= 1.0 else k64
+        return replace(k32, error_ratio=ratio) if ratio <= 1.0 else k64
 
     @staticmethod
     def _control_rows(U: np.ndarray) -> np.ndarray:

@@ -1,0 +1,117 @@
+"""`unopush bench precision [--json] [--store DIR] [--closed-loop]`: what float32 rollouts cost in
+accuracy (the figures of docs/algorithm.md, "Rollout precision").
+
+* ``fits``: the float32 check on 20 synthetic fits (N in {5, 10, 30, 50, 100}, seeds 0-3): which
+  precision each got and how much of ``FLOAT32_TOLERANCE`` it used (``error_ratio``).
+* ``decisions``: 40 seeded MPC states (Q = 200, L = 20, bench models N = 50) per cost: the median
+  deviation of the rollout costs (m) and the regret of float32's choice under float64's costs (m).
+* ``stored`` (``--store DIR``): the check on every model of a model store (e.g. one the sim filled).
+* ``closed_loop`` (``--closed-loop``, ~30 s): synthetic X -> box B with online update, seeds 0-5, the
+  paper-like loop (no recovery, epsilon 0.05) and the defaults, in float32 and float64.
+
+The last stdout line is one JSON object ``{"bench": "precision", ...}``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import replace
+
+import numpy as np
+
+from unopush.bench.mpc import synthetic_models
+from unopush.core.mpc import MPCConfig, MPCResult, mpc_control, prepare_reference
+from unopush.core.trajectories import circle
+
+
+def precision_pairs(models, cost: str, states: int = 40) -> list[tuple[MPCResult, MPCResult]]:
+    """(float64, float32) MPC results on ``states`` seeded states near a 0.15 m circle, Q = 200."""
+    ref = circle(0.15, spacing=0.0024).points
+    prepared = prepare_reference(ref)
+    out = []
+    for seed in range(states):
+        r0 = np.random.default_rng(1000 + seed)
+        j = int(r0.integers(0, len(ref) - 1))
+        pose = np.array([*(ref[j, :2] + r0.normal(0, 0.003, 2)), r0.normal(0, 0.3)])
+        u_prev = np.array([r0.uniform(-3, 3), r0.uniform(-0.2, 0.2)])
+        out.append(tuple(mpc_control(pose, ref, j, models, MPCConfig(samples=200, cost=cost, kernel_precision=p),
+                                     np.random.default_rng(seed), prepared, u_prev) for p in ("float64", "float32")))
+    return out
+
+
+def regret_and_deviation(pairs) -> tuple[list[float], list[float]]:
+    """Per pair: float64's cost of float32's choice minus float64's best (m); median |cost difference| (m)."""
+    regrets = [float(a.costs[int(np.argmin(b.costs))] - a.costs.min()) for a, b in pairs]
+    deviations = [float(np.median(np.abs(a.costs - b.costs))) for a, b in pairs]
+    return regrets, deviations
+
+
+def _fits() -> list[dict]:
+    rows = []
+    for n in (5, 10, 30, 50, 100):
+        for seed in range(4):
+            k = synthetic_models(n, seed).rollout_kernels("float32")
+            rows.append({"N": n, "seed": seed, "precision": str(k.dtype), "error_ratio": round(k.error_ratio, 4)})
+    return rows
+
+
+def _decisions() -> dict:
+    models = synthetic_models(50)
+    out = {}
+    for cost in ("paper", "progress"):
+        regrets, deviations = regret_and_deviation(precision_pairs(models, cost))
+        out[cost] = {"median_cost_deviation_m": float(np.median(deviations)), "max_regret_m": max(regrets),
+                     "median_regret_m": float(np.median(regrets))}
+    return out
+
+
+def _stored(store: str) -> list[dict]:
+    from unopush.core.gp import PushModels
+    from unopush.service.model_store import ModelStore
+
+    s = ModelStore(store)
+    rows = []
+    for summary in s.list():
+        k = PushModels.from_dict(s.load(summary.name)[1]).rollout_kernels("float32")
+        rows.append({"name": summary.name, "precision": str(k.dtype), "error_ratio": round(k.error_ratio, 4)})
+    return rows
+
+
+def _closed_loop() -> list[dict]:
+    from unopush.bench.study import explore, track
+    from unopush.core.session import TrackerConfig
+    from unopush.core.synthetic import BOX_B, CYLINDER_X
+
+    paper_like = replace(TrackerConfig(), recovery_controls=0, update_epsilon=None, forget_after=0)
+    rows = []
+    for precision in ("float32", "float64"):
+        for seed in range(6):
+            models = explore(CYLINDER_X, 10, seed)
+            for name, cfg in (("paper_like", paper_like), ("default", None)):
+                r = track(models, BOX_B, True, seed, MPCConfig(kernel_precision=precision), tracker_cfg=cfg)
+                rows.append({"precision": precision, "seed": seed, "loop": name, "completed": r["completed"],
+                             "mae_mm": r["mae_mm"], "failure": r["failure"]})
+    return rows
+
+
+def main(argv: list[str]) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="unopush bench precision", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--store", help="also check every model of this model store directory")
+    ap.add_argument("--closed-loop", action="store_true", help="also the synthetic X -> B closed loops (~30 s)")
+    a = ap.parse_args(argv)
+    out = {"bench": "precision", "fits": _fits(), "decisions": _decisions()}
+    if a.store:
+        out["stored"] = _stored(a.store)
+    if a.closed_loop:
+        out["closed_loop"] = _closed_loop()
+    if not a.json:
+        fell_back = sum(r["precision"] == "float64" for r in out["fits"])
+        print(f"{fell_back} of {len(out['fits'])} synthetic fits fell back to float64; decisions "
+              f"{out['decisions']}", file=sys.stderr)
+    print(json.dumps(out))
+    return 0
