@@ -2,6 +2,7 @@
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import pytest
 from unopush.errors import ConfigError
@@ -22,6 +23,9 @@ class Outer:
     where: Path = Path("runs")
     names: tuple[str, ...] = ("p", "q")
     inner: Inner = field(default_factory=Inner)
+    box: tuple[tuple[float, float], tuple[float, float]] | None = None
+    epsilon: float | None = 0.15
+    mode: Literal["fast", "exact"] = "fast"
 
 
 def test_layers_keep_unset_fields_and_convert():
@@ -43,10 +47,24 @@ def test_layers_keep_unset_fields_and_convert():
     ({"inner": {"x": [1, 2, 3]}}, "inner.x: expected a list of 2 numbers"),
     ({"inner": 7}, "inner: must be an object"),
     ({"names": "p"}, "names: expected a list"),
+    ({"names": ["p", 3]}, r"names\[1\]: expected a string"),
+    ({"box": [[0, 1]]}, "box: expected a list of 2 items"),
+    ({"box": [[0, 1], [0, "2"]]}, r"box\[1\]\[1\]: expected a number"),
+    ({"epsilon": "small"}, "epsilon: expected a number"),
+    ({"count": None}, "count: expected an integer"),
+    ({"mode": "slow"}, "mode: expected one of 'fast', 'exact', got 'slow'"),
 ])
 def test_bad_values_name_the_field(data, message):
     with pytest.raises(ConfigError, match=message):
         merge(Outer(), data)
+
+
+def test_optional_nested_tuple_and_literal_fields():
+    a = merge(Outer(), {"box": [[-0.2, 0.2], [0, 1]], "epsilon": None, "mode": "exact"})
+    assert a.box == ((-0.2, 0.2), (0.0, 1.0)) and isinstance(a.box[1][0], float)
+    assert a.epsilon is None and a.mode == "exact"
+    b = merge(a, {"box": None, "epsilon": 1})  # back to unset, and a number again
+    assert b.box is None and b.epsilon == 1.0 and isinstance(b.epsilon, float)
 
 
 def test_read_json_errors(tmp_path):

@@ -1,29 +1,98 @@
 """The `unopush` command line: one entry point, sub-commands dispatched to their own modules.
 
-Each sub-command lives in its own module with a ``main(argv) -> int`` so that importing the CLI stays
-cheap (no PyBullet or Zenoh import for ``unopush bench mpc``).
+Each sub-command lives in its own module with a ``main(argv) -> int``; the dispatch functions below
+import it only when it runs, so that importing the CLI stays cheap (no PyBullet or Zenoh import for
+``unopush bench mpc``).
 """
 
 from __future__ import annotations
 
-import importlib
 import sys
+from collections.abc import Callable
 
-# sub-command -> module with main(argv) -> int
-COMMANDS: dict[str, tuple[str, str]] = {
-    "bench": ("unopush.bench.cli", "micro-benchmarks printing JSON (mpc, tick, sim, perception)"),
-    "study": ("unopush.bench.study", "closed-loop precision studies printing JSON"),
-    "sim": ("unopush_sim.cli", "the PyBullet endpoint process and its scene control (reset, truth)"),
-    "franka": ("unopush.franka.cli", "the Franka robot endpoint (franky/libfranka)"),
-    "router": ("unopush.service.router_main", "a Zenoh router in a Python session"),
-    "serve": ("unopush.service.main", "the control service (20 Hz loop, goals, model store)"),
-    "up": ("unopush.service.up", "the whole stack as supervised children"),
-    "demo": ("unopush.service.demo", "the embedded default: learn on X, track a circle with A"),
-    "track": ("unopush.client.track", "submit a tracking goal and wait for its result"),
-    "learn": ("unopush.client.learn", "learn models on the object in front of the robot and save them"),
-    "status": ("unopush.client.status", "print the status of the running processes"),
-    "cancel": ("unopush.client.cancel", "cancel one goal or all goals"),
-    "models": ("unopush.client.models", "list, show or remove stored models"),
+Main = Callable[[list[str]], int]
+
+
+def _bench() -> Main:
+    from unopush.bench.cli import main
+    return main
+
+
+def _study() -> Main:
+    from unopush.bench.study import main
+    return main
+
+
+def _sim() -> Main:
+    from unopush_sim.cli import main
+    return main
+
+
+def _franka() -> Main:
+    from unopush.franka.cli import main
+    return main
+
+
+def _router() -> Main:
+    from unopush.stack.router_main import main
+    return main
+
+
+def _serve() -> Main:
+    from unopush.service.main import main
+    return main
+
+
+def _up() -> Main:
+    from unopush.stack.up import main
+    return main
+
+
+def _demo() -> Main:
+    from unopush.stack.demo import main
+    return main
+
+
+def _track() -> Main:
+    from unopush.client.track import main
+    return main
+
+
+def _learn() -> Main:
+    from unopush.client.learn import main
+    return main
+
+
+def _status() -> Main:
+    from unopush.client.status import main
+    return main
+
+
+def _cancel() -> Main:
+    from unopush.client.cancel import main
+    return main
+
+
+def _models() -> Main:
+    from unopush.client.models import main
+    return main
+
+
+# sub-command -> (the function importing its main(argv) -> int, help)
+COMMANDS: dict[str, tuple[Callable[[], Main], str]] = {
+    "bench": (_bench, "micro-benchmarks printing JSON (mpc, tick, sim, perception)"),
+    "study": (_study, "closed-loop precision studies printing JSON"),
+    "sim": (_sim, "the PyBullet endpoint process and its scene control (reset, truth)"),
+    "franka": (_franka, "the Franka robot endpoint (franky/libfranka)"),
+    "router": (_router, "a Zenoh router in a Python session"),
+    "serve": (_serve, "the control service (20 Hz loop, goals, model store)"),
+    "up": (_up, "the whole stack as supervised children"),
+    "demo": (_demo, "the embedded default: learn on X, track a circle with A"),
+    "track": (_track, "submit a tracking goal and wait for its result"),
+    "learn": (_learn, "learn models on the object in front of the robot and save them"),
+    "status": (_status, "print the status of the running processes"),
+    "cancel": (_cancel, "cancel one goal or all goals"),
+    "models": (_models, "list, show or remove stored models"),
 }
 
 
@@ -42,8 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     if name not in COMMANDS:
         print(f"unopush: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
         return 2
-    module = importlib.import_module(COMMANDS[name][0])
-    return int(module.main(rest) or 0)
+    command_main = COMMANDS[name][0]()
+    return int(command_main(rest) or 0)
 
 
 if __name__ == "__main__":

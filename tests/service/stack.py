@@ -10,7 +10,7 @@ import uuid
 from pathlib import Path
 
 from unopush.protocol import GoalResult, Keys, decode
-from unopush.service.supervisor import PERCEPTION_BINARY, TAGS_FILE
+from unopush.stack.supervisor import PERCEPTION_BINARY, TAGS_FILE
 from unopush.transport.aio import get_blocking
 from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
 

@@ -4,7 +4,7 @@ the service: learn on X from 10 pushes, then track the 0.15 m circle with poses 
 from __future__ import annotations
 
 import pytest
-from unopush.service.supervisor import PERCEPTION_BINARY
+from unopush.stack.supervisor import PERCEPTION_BINARY
 
 from tests.service.stack import ServiceStack, goal
 

@@ -27,7 +27,7 @@ import uuid
 from unopush.client.common import Client
 from unopush.client.goals import submit_and_wait
 from unopush.protocol import GoalResult
-from unopush.service.supervisor import Stack, StackConfig
+from unopush.stack.supervisor import Stack, StackConfig
 
 START_POSE = (-0.02, -0.15, 0.0)   # the anchored circle then lies in the middle of the workspace
 LEARN_POSE = (-0.02, 0.0, 0.0)

@@ -39,11 +39,13 @@ from unopush.protocol import (
     decode,
 )
 from unopush.service.config import ServiceConfig
+from unopush.service.context import GoalContext, Peers
 from unopush.service.endpoint import EndpointClient
+from unopush.service.goal_run import GoalRun
 from unopush.service.model_store import ModelStore
 from unopush.service.references import build_reference, outside_workspace
-from unopush.service.runner import GoalContext, GoalRun, Peers, percentile
 from unopush.service.ticker import clock_decoder, make_ticker
+from unopush.service.timing import percentile
 from unopush.transport.aio import AsyncZenoh
 
 log = logging.getLogger(__name__)
@@ -58,13 +60,14 @@ class ControlService:
         self.started = time.monotonic()
         self.store = ModelStore(config.store_dir)
         self.goals: OrderedDict[str, GoalRun] = OrderedDict()
-        self.counters = {"goals_accepted": 0, "goals_rejected": 0, "succeeded": 0, "aborted": 0, "canceled": 0}
+        self.counters = {"goals_accepted": 0, "goals_rejected": 0, "succeeded": 0, "aborted": 0, "canceled": 0,
+                         "reoptimisations": 0, "reoptimise_failures": 0}
         self.peers = Peers()
         self.endpoint = EndpointClient(az, self.keys, config.client_id, config.loop.command_timeout_s)
         self.poses = az.latest(self.keys.object_pose, self._decode_pose)
         self.clock = az.latest(self.keys.clock, clock_decoder) if config.loop.clock == "lockstep" else None
         self.ctx = GoalContext(az=az, keys=self.keys, config=config, endpoint=self.endpoint, poses=self.poses,
-                               store=self.store, peers=self.peers, make_ticker=self._ticker)
+                               store=self.store, peers=self.peers, make_ticker=self._ticker, counters=self.counters)
 
     def _decode_pose(self, raw: bytes) -> ObjectPose:
         pose = decode(ObjectPose, raw)
@@ -194,8 +197,8 @@ class ControlService:
     # -- status ----------------------------------------------------------------------------------------
     def status(self) -> ComponentStatus:
         runs = self.active()
-        compute = [m for g in self.goals.values() for m in g.compute_ms[-200:]]
-        ages = [m for g in self.goals.values() for m in g.pose_age_ms[-200:]]
+        compute = [m for g in self.goals.values() for m in g.loop.compute_ms.recent]
+        ages = [m for g in self.goals.values() for m in g.loop.pose_age_ms.recent]
         latency = self.endpoint.latencies_ms[-200:]
         return ComponentStatus(
             component="service", state="running" if runs else "idle", version=__version__, pid=os.getpid(),

@@ -1,6 +1,8 @@
 """Typed configuration of the control service, with units and defaults; loaded once in ``main()``.
 
 A JSON file (``--config``) overrides the defaults, command-line options override the file.
+The ``controller`` section reaches the core's ``MPCConfig``, ``ExecutionConfig`` and
+``TrackerConfig``; each goal applies its own overrides on top (``unopush.service.goal_config``).
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from unopush.core.controller_config import ControllerConfig
 from unopush.errors import ConfigError
 from unopush.protocol import DEFAULT_PREFIX
 from unopush.transport.session import ZenohConfig
@@ -39,22 +42,46 @@ class ServiceConfig:
     prefix: str = DEFAULT_PREFIX
     client_id: str = "service"
     loop: LoopConfig = field(default_factory=LoopConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
     store_dir: Path = Path("models")      # named models, one JSON file each
     runs_dir: Path = Path("runs")         # one folder per goal: run.mcap, result.json, path.png
     heartbeat_s: float = 1.0
     pose_sources: tuple[str, ...] = ("perception", "truth")  # accepted ObjectPose.source values
 
 
+# controller options every goal sets itself (unopush.service.goal_config.goal_controller): a value in
+# the config would have no effect, so it is refused with what sets it instead
+SET_PER_GOAL: dict[str, str] = {
+    "controller.mpc.horizon": "the goal's mpc.horizon",
+    "controller.mpc.samples": "the goal's mpc.samples",
+    "controller.mpc.kernel_precision": "loop.rollout_precision",
+    "controller.execution.speed_mps": "the goal's speed_mps",
+    "controller.execution.tick_s": "loop.rate_hz",
+    "controller.execution.workspace": "the endpoint's workspace (its status)",
+}
+MPC_COSTS = ("progress", "paper")
+
+
 def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> ServiceConfig:
     """Defaults ← JSON file ← overrides (nested dicts, same shape as the dataclasses)."""
     config = ServiceConfig()
-    if path is not None:
-        config = merge(config, read_json(path))
-    if overrides:
-        config = merge(config, overrides)
+    for layer in ([read_json(path)] if path is not None else []) + ([overrides] if overrides else []):
+        _refuse_set_per_goal(layer)
+        config = merge(config, layer)
     if config.loop.rate_hz <= 0 or config.loop.pose_stale_s <= 0:
         raise ConfigError("loop.rate_hz and loop.pose_stale_s must be positive")
-    if config.loop.rollout_precision not in ("float32", "float64"):
-        raise ConfigError("loop.rollout_precision: expected 'float32' or 'float64', "
-                          f"got {config.loop.rollout_precision!r}")
+    if config.controller.mpc.cost not in MPC_COSTS:
+        raise ConfigError(f"controller.mpc.cost: expected one of {MPC_COSTS}, got {config.controller.mpc.cost!r}")
     return config
+
+
+def _refuse_set_per_goal(layer: Any) -> None:
+    missing = object()
+    for dotted, source in SET_PER_GOAL.items():
+        node = layer
+        for part in dotted.split("."):
+            node = node.get(part, missing) if isinstance(node, dict) else missing
+            if node is missing:
+                break
+        else:
+            raise ConfigError(f"{dotted}: not a service option, set by {source}")

@@ -18,7 +18,7 @@ import numpy as np
 
 from unopush.service.model_store import atomic_write_bytes
 
-TOPICS = ("/reference", "/object_pose", "/command", "/feedback", "/timing", "/result", "/goal")
+TOPICS = ("/reference", "/object_pose", "/command", "/feedback", "/result", "/goal")
 
 
 @dataclass

@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from unopush.errors import UnoPushError
-from unopush.service.supervisor import UNOPUSH, Stack, StackConfig
+from unopush.stack.supervisor import UNOPUSH, Stack, StackConfig
 
 # where object A is put for tracking: the anchored circle (centre 0.15 m to its left) then lies
 # in the middle of the sim's workspace (x in [-0.22, 0.18], y in [-0.30, 0.30])

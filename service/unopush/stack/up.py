@@ -12,7 +12,7 @@ import threading
 from pathlib import Path
 
 from unopush.errors import UnoPushError
-from unopush.service.supervisor import Stack, StackConfig
+from unopush.stack.supervisor import Stack, StackConfig
 
 
 def main(argv: list[str]) -> int:

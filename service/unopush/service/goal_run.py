@@ -1,0 +1,182 @@
+"""One goal from acceptance to result: models (learn or load), then tracking, then stop and retract.
+
+The algorithm (exploration, MPC, smoothened execution, online update) is the pure core in
+``unopush.core.session``; a goal is its asyncio shell: the settings come from
+``goal_config.goal_controller``, the models from ``models_phase``, the ticks from ``tick_loop``
+(with the ``reoptimiser`` while tracking), and this module holds the life cycle, the safety rules
+around it and the result.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+
+import numpy as np
+
+from unopush.core import trajectories
+from unopush.core.gp import PushModels
+from unopush.errors import EndpointError, ModelError, SafetyStop, UnoPushError
+from unopush.protocol import Goal, GoalResult
+from unopush.service.context import GoalContext
+from unopush.service.goal_config import goal_controller
+from unopush.service.models_phase import learn_models, load_models
+from unopush.service.records import RunRecord
+from unopush.service.references import build_reference, outside_workspace
+from unopush.service.reoptimiser import Reoptimiser
+from unopush.service.tick_loop import TickLoop
+from unopush.service.ticker import Ticker
+from unopush.service.timing import percentile
+
+log = logging.getLogger(__name__)
+
+# at most this many ticks (3 s at 20 Hz) are given to the final retract
+RETRACT_TICKS = 60
+
+
+class GoalRun:
+    def __init__(self, goal: Goal, ctx: GoalContext):
+        self.goal = goal
+        self.ctx = ctx
+        self.state = "accepted"
+        self.reason = ""
+        self.abort_reason: str | None = None
+        self.result: GoalResult | None = None
+        self.done = asyncio.Event()
+        self.task: asyncio.Task | None = None
+        self.started = time.monotonic()
+        self.record = RunRecord(goal.goal_id, ctx.config.runs_dir / goal.goal_id)
+        self.controller = goal_controller(goal, ctx.config, ctx.endpoint.workspace)
+        self.required_peers = ("endpoint",) + (("perception",) if ctx.peers.alive.get("perception") else ())
+        self.loop = TickLoop(ctx, goal.goal_id, self.record, self.controller.config.mpc.kernel_precision,
+                             stop_reason=self._stop_reason)
+        every = ctx.config.loop.reoptimise_every if goal.online_update else 0
+        self.reoptimiser = Reoptimiser(every, goal.goal_id, ctx.counters)
+
+    @property
+    def rollout_precision(self) -> str | None:
+        return self.loop.rollout_precision
+
+    # -- life cycle ------------------------------------------------------------------------------
+    def start(self) -> asyncio.Task:
+        self.task = asyncio.create_task(self._run(), name=f"goal-{self.goal.goal_id}")
+        return self.task
+
+    def abort(self, reason: str) -> None:
+        """Called from liveliness callbacks: the running tick loop raises at its next check."""
+        if self.abort_reason is None:
+            self.abort_reason = reason
+
+    def cancel(self) -> None:
+        if self.task is not None and not self.task.done():
+            self.task.cancel()
+
+    def _stop_reason(self) -> str | None:
+        lost = self.abort_reason or self.ctx.peers.lost(self.required_peers)
+        if lost:
+            return lost
+        if time.monotonic() - self.started > self.goal.max_duration_s:
+            return f"goal exceeded its max duration of {self.goal.max_duration_s:.0f} s"
+        return None
+
+    async def _run(self) -> None:
+        ctx, goal = self.ctx, self.goal
+        rng = self.controller.rng()
+        mae_mm = max_mm = None
+        status, reason, model_name = "succeeded", "", None
+        self.record.log("/goal", goal.to_dict())
+        ticker: Ticker = ctx.make_ticker()
+        try:
+            await ctx.endpoint.acquire()
+            models, model_name = await self._models(ticker, rng)
+            if goal.reference is not None:
+                mae_mm, max_mm = await self._track(ticker, models, rng)
+        except asyncio.CancelledError:
+            status, reason = "canceled", "canceled by a client"
+        except (SafetyStop, EndpointError, ModelError) as exc:
+            status, reason = "aborted", str(exc)
+        except UnoPushError as exc:
+            status, reason = "aborted", f"{type(exc).__name__}: {exc}"
+        except Exception as exc:  # a bug must end the goal, not the service
+            log.exception("goal %s crashed", goal.goal_id)
+            status, reason = "aborted", f"internal error: {type(exc).__name__}: {exc}"
+        finally:
+            await ctx.endpoint.stop()
+            await self._retract(ticker)
+            await ctx.endpoint.release()
+        self.state = status
+        self.reason = reason
+        result = GoalResult(goal_id=goal.goal_id, status=status, reason=reason, mae_mm=mae_mm,
+                            max_error_mm=max_mm, steps=self.loop.ticks, duration_s=time.monotonic() - self.started,
+                            pose_source=self.loop.pose_source, record=str(self.record.folder), model=model_name,
+                            timing=self._timing())
+        await self._publish(result)
+        log.info("goal %s %s %s mae=%s", goal.goal_id, status, reason, mae_mm)
+
+    def _timing(self) -> dict[str, float]:
+        loop = self.loop
+        return {
+            "compute_ms_p50": loop.compute_ms.percentile(50), "compute_ms_p99": loop.compute_ms.percentile(99),
+            "pose_age_ms_p50": loop.pose_age_ms.percentile(50),
+            "command_ms_p50": percentile(self.ctx.endpoint.latencies_ms[-max(loop.ticks, 1):], 50),
+        }
+
+    async def _publish(self, result: GoalResult) -> None:
+        """Write the run record, then publish the result (without a record when it could not be written)."""
+        try:
+            await asyncio.to_thread(self.record.write, result.to_dict())
+        except OSError as exc:
+            log.error("could not write the run record of %s: %s", self.goal.goal_id, exc)
+            result = result.model_copy(update={"record": None})
+        self.result = result
+        self.ctx.az.put(self.ctx.keys.goal_result(self.goal.goal_id), result.to_bytes())
+        self.done.set()
+
+    async def _retract(self, ticker: Ticker) -> None:
+        """Retract the pusher and, in lockstep, keep the clock going until it is up (bounded)."""
+        seq = await self.ctx.endpoint.retract()
+        if seq is None:
+            return
+        for _ in range(RETRACT_TICKS):
+            try:
+                tick = await ticker.next()
+            except SafetyStop:  # the simulator is gone: nothing left to wait for
+                return
+            ticker.done(tick)
+            if self.ctx.endpoint.finished(seq):
+                return
+
+    # -- phases ----------------------------------------------------------------------------------
+    async def _models(self, ticker: Ticker, rng: np.random.Generator) -> tuple[PushModels, str | None]:
+        src = self.goal.models
+        if src.source == "model":
+            return await load_models(self.ctx.store, src.name)
+        self.state = "exploring"
+        return await learn_models(self.goal, self.ctx, self.controller, self.loop, ticker, rng)
+
+    async def _track(self, ticker: Ticker, models: PushModels, rng: np.random.Generator) -> tuple[float, float]:
+        ctx = self.ctx
+        reference = build_reference(self.goal, self._pose_xyt())
+        reason = outside_workspace(reference, ctx.endpoint.workspace, margin_m=0.0)
+        if reason:
+            raise SafetyStop(reason)
+        self.record.reference_xy = np.asarray(reference.points)[:, :2]
+        self.record.log("/reference", {"points": np.asarray(reference.points).round(5).tolist()})
+        self.state = "tracking"
+        tracker = self.controller.tracker(models, reference, self.goal.online_update, rng)
+        try:
+            await self.loop.drive(tracker, ticker, phase="tracking", reoptimiser=self.reoptimiser)
+        finally:
+            self.reoptimiser.close()
+        path = np.asarray(tracker.path)
+        if len(path) == 0:
+            raise SafetyStop("tracking produced no poses")
+        mae_m, max_m = trajectories.tracking_errors(path[:, :2], reference)
+        return mae_m * 1e3, max_m * 1e3
+
+    def _pose_xyt(self) -> np.ndarray:
+        pose = self.ctx.poses.value
+        if pose is None:
+            raise SafetyStop("no object pose")
+        return np.array([pose.x, pose.y, pose.theta])

@@ -1,0 +1,48 @@
+"""The model phase of a goal: load a stored model (transfer), or learn one by exploring and save it.
+
+Everything heavy runs in worker threads: reading the store, rebuilding a stored model (its
+``from_dict`` refits every GP), the hyper-parameter optimisation and the save.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+
+import numpy as np
+
+from unopush.core.gp import PushModels
+from unopush.protocol import Goal, ModelSummary
+from unopush.service.context import GoalContext
+from unopush.service.goal_config import GoalController
+from unopush.service.model_store import ModelStore
+from unopush.service.tick_loop import TickLoop
+from unopush.service.ticker import Ticker
+
+
+async def load_models(store: ModelStore, name: str) -> tuple[PushModels, str]:
+    """A stored model and its name (``ModelError`` if it is missing or damaged)."""
+    summary, data = await asyncio.to_thread(store.load, name)
+    models = await asyncio.to_thread(PushModels.from_dict, data)
+    return models, summary.name
+
+
+async def learn_models(goal: Goal, ctx: GoalContext, controller: GoalController, loop: TickLoop, ticker: Ticker,
+                       rng: np.random.Generator) -> tuple[PushModels, str | None]:
+    """Explore ``goal.models.pushes`` random pushes, fit the models with hyper-parameter optimisation
+    and save them under ``goal.models.save_as`` if given; the models and their stored name (or None)."""
+    src = goal.models
+    explorer = controller.explorer(src.pushes, rng)
+    await loop.drive(explorer, ticker, phase="exploring")
+    dataset = explorer.dataset
+    models = await asyncio.to_thread(lambda: PushModels().fit(dataset, optimise=True, rng=rng))
+    if not src.save_as:
+        return models, None
+    pose = ctx.poses.value
+    summary = ModelSummary(name=src.save_as, object=pose.object if pose else "",
+                           created=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                           pushes=len(dataset), source_goal=goal.goal_id)
+    meta = {"object": summary.object, "created": summary.created, "pushes": len(dataset),
+            "source_goal": goal.goal_id}
+    await asyncio.to_thread(ctx.store.save, src.save_as, models.to_dict(metadata=meta), summary)
+    return models, src.save_as

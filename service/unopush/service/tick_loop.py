@@ -1,0 +1,163 @@
+"""The tick loop of a goal: pace ticks, fetch the tick's pose and pusher position, run the core's
+tick in a worker thread, send the pusher path, record and publish feedback.
+
+One :class:`TickLoop` drives every phase of a goal (the ``Explorer`` of a ``learn`` goal, then the
+``Tracker``); its counters and timing series cover the whole goal.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from unopush.core.gp import PushModels
+from unopush.core.session import Explorer, TickInput, TickOutput, Tracker
+from unopush.errors import SafetyStop
+from unopush.protocol import EeState, GoalFeedback, ObjectPose
+from unopush.service.context import GoalContext
+from unopush.service.records import RunRecord
+from unopush.service.reoptimiser import Reoptimiser
+from unopush.service.ticker import Tick, Ticker
+from unopush.service.timing import TimingSeries
+
+log = logging.getLogger(__name__)
+
+# how many consecutive lockstep ticks may come without a fresh pose before the goal aborts
+MAX_MISSED_POSES = 5
+# pusher targets are kept this far inside the endpoint's workspace (the endpoint refuses the rest)
+WORKSPACE_CLAMP_MARGIN_M = 0.002
+
+
+def clamp_to_workspace(path: np.ndarray, workspace) -> np.ndarray:
+    """Repositioning routes on the virtual circle may leave the workspace near its edges; clamp
+    them inside (the endpoint would refuse the whole command) rather than abort the goal."""
+    if workspace is None:
+        return path
+    (x0, x1), (y0, y1) = workspace
+    m = WORKSPACE_CLAMP_MARGIN_M
+    return np.clip(path, [x0 + m, y0 + m], [x1 - m, y1 - m])
+
+
+class TickLoop:
+    def __init__(self, ctx: GoalContext, goal_id: str, record: RunRecord, kernel_precision: str,
+                 stop_reason: Callable[[], str | None]):
+        self.ctx = ctx
+        self.goal_id = goal_id
+        self.record = record
+        self.kernel_precision = kernel_precision  # what the MPC is configured to run its rollouts in
+        self.stop_reason = stop_reason            # why the goal must stop now, checked before every tick
+        self.ticks = 0
+        self.pose_source = ""
+        self.compute_ms = TimingSeries()
+        self.pose_age_ms = TimingSeries()
+        self.rollout_precision: str | None = None  # what the MPC's rollouts run in (float32 check)
+        self._error_sum_m = 0.0  # running MAE for feedback (distance to the reference per tracking tick)
+        self._error_n = 0
+
+    async def drive(self, stepper: Explorer | Tracker, ticker: Ticker, phase: str,
+                    reoptimiser: Reoptimiser | None = None) -> None:
+        """Tick ``stepper`` until it is done; its failure, a stop reason or a safety rule raises
+        ``SafetyStop``. ``phase`` ("exploring" or "tracking") is the goal state the feedback reports."""
+        ctx = self.ctx
+        missed = 0
+        while True:
+            reason = self.stop_reason()
+            if reason:
+                raise SafetyStop(reason)
+            tick = await ticker.next()
+            try:
+                pose, missed = await self._fresh_pose(tick, missed)
+                ee = await self._tick_state(tick)
+                if ee is None:
+                    raise SafetyStop("no end-effector state from the endpoint")
+                self.pose_source = pose.source
+                self.pose_age_ms.add(max(0.0, (time.time() - pose.publish_wall_s) * 1e3))
+                inp = TickInput(object_pose=np.array([pose.x, pose.y, pose.theta]),
+                                pusher_xy=np.array(ee.position[:2]), time_s=tick.time_s)
+                adopt = None if reoptimiser is None else await reoptimiser.take(self.ticks, tick.lockstep)
+                t0 = time.perf_counter()
+                out: TickOutput = await asyncio.to_thread(self._tick_in_thread, stepper, inp, adopt)
+                self.compute_ms.add((time.perf_counter() - t0) * 1e3)
+                if len(out.path) and out.speed_mps > 0:  # a zero-speed path means "hold": send nothing
+                    path = clamp_to_workspace(np.asarray(out.path, dtype=float), ctx.endpoint.workspace)
+                    await ctx.endpoint.command("path", path.tolist(), out.speed_mps, tick.index)
+            finally:
+                ticker.done(tick)
+            self.ticks += 1
+            self._feedback(tick, pose, out, phase)
+            if reoptimiser is not None and isinstance(stepper, Tracker):
+                reoptimiser.maybe_start(stepper, self.ticks)
+            if out.failure:
+                raise SafetyStop(out.failure)
+            if out.done:
+                return
+
+    async def _fresh_pose(self, tick: Tick, missed: int) -> tuple[ObjectPose, int]:
+        loop_cfg = self.ctx.config.loop
+        poses = self.ctx.poses
+        if tick.lockstep:
+            pose = await poses.wait_for(lambda p: p.stamp_s >= tick.time_s - 1e-6 and p.quality.ok,
+                                        loop_cfg.lockstep_pose_wait_s)
+            if pose is None:
+                missed += 1
+                if missed > MAX_MISSED_POSES or poses.value is None:
+                    raise SafetyStop(f"no pose for {missed} lockstep ticks (perception or sim stalled)")
+                return poses.value, missed  # reuse the newest pose for a few ticks
+            return pose, 0
+        current = poses.current
+        if current is None or current.age_s > loop_cfg.pose_stale_s:
+            age = "never" if current is None else f"{current.age_s:.2f} s ago"
+            raise SafetyStop(f"object poses stale: last pose {age} (bound {loop_cfg.pose_stale_s} s)")
+        return current.value, 0
+
+    async def _tick_state(self, tick: Tick) -> EeState | None:
+        """The end-effector state of this tick. In lockstep the sim publishes it just before the
+        clock, but on another key, so it may arrive after the clock: wait for it (else a tick would
+        sometimes see the previous state and runs would not repeat); fall back to the newest."""
+        state = self.ctx.endpoint.state
+        if tick.lockstep:
+            wait_s = self.ctx.config.loop.lockstep_pose_wait_s
+            ee = await state.wait_for(lambda s: s.stamp_s >= tick.time_s - 1e-6, wait_s)
+            if ee is not None:
+                return ee
+        return state.value
+
+    def _tick_in_thread(self, stepper: Explorer | Tracker, inp: TickInput, adopt: PushModels | None) -> TickOutput:
+        """One core tick (worker thread); a tracker first adopts the re-optimised models handed in,
+        refitted on its current data set."""
+        if adopt is not None:
+            stepper.models = adopt.refit(stepper.dataset)
+        out = stepper.tick(inp)
+        if isinstance(stepper, Tracker):
+            self._note_precision(stepper.models)
+        return out
+
+    def _note_precision(self, models) -> None:
+        """Track the rollout precision (a float32 check that fails makes the MPC run in float64
+        until a refit passes it again) and log the changes."""
+        precision = self.kernel_precision
+        if precision == "float32" and hasattr(models, "rollout_kernels"):
+            kern = models.rollout_kernels("float32")
+            precision = str(kern.dtype)
+            if precision == "float64" and self.rollout_precision != "float64":
+                log.warning("goal %s: the models fail the float32 check; MPC rollouts run in float64", self.goal_id)
+        self.rollout_precision = precision
+
+    def _feedback(self, tick: Tick, pose: ObjectPose, out: TickOutput, phase: str) -> None:
+        if phase == "tracking":
+            self.record.actual_xy.append((pose.x, pose.y))
+            self._error_sum_m += float(out.error_m)
+            self._error_n += 1
+        self.record.log("/object_pose", pose.to_dict())
+        self.record.log("/command", {"tick": tick.index, "path": np.asarray(out.path).round(5).tolist(),
+                                     "speed_mps": out.speed_mps, "phase": out.phase})
+        fb = GoalFeedback(goal_id=self.goal_id, state=phase, tick=tick.index, pushes=out.pushes_done,
+                          progress=float(out.progress), error_mm=float(out.error_m) * 1e3,
+                          mae_mm=self._error_sum_m / max(self._error_n, 1) * 1e3, pose=[pose.x, pose.y, pose.theta],
+                          compute_ms=self.compute_ms.last)
+        self.record.log("/feedback", fb.to_dict())
+        self.ctx.az.put(self.ctx.keys.goal_feedback(self.goal_id), fb.to_bytes())
