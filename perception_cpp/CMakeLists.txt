@@ -3,6 +3,8 @@
 #   core library  uno_perception_core  (libapriltag, OpenCV core/imgproc/calib3d; no Python)
 #   executable    uno-perception       (core + src/zenoh_transport.cpp, the only Python-aware code)
 #   ctest         perception_unit_*    (core only: synthetic renders, no Zenoh, no Python)
+#   tool          perception_contract  (prints include/unoperception/contract.hpp as JSON; compared with
+#                                       protocol.py by tests/perception/test_contract_header.py)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
@@ -25,6 +27,8 @@ else()
 endif()
 
 find_package(Threads REQUIRED)
+# Debian's nlohmann-json3-dev (header only)
+find_package(nlohmann_json 3.10 REQUIRED)
 
 add_library(uno_perception_core STATIC
   src/json.cpp
@@ -36,7 +40,7 @@ add_library(uno_perception_core STATIC
 )
 target_include_directories(uno_perception_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${UNOP_OPENCV_INCLUDE})
 target_link_libraries(uno_perception_core PUBLIC PkgConfig::APRILTAG ${APRILTAG_UTILS_LIB} ${UNOP_OPENCV_LIBS}
-                      Threads::Threads)
+                      Threads::Threads nlohmann_json::nlohmann_json)
 target_compile_options(uno_perception_core PRIVATE -Wall -Wextra)
 set_target_properties(uno_perception_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
@@ -74,11 +78,17 @@ target_link_libraries(uno-perception PRIVATE uno_perception_core Python3::Python
 set_target_properties(uno-perception PROPERTIES CXX_VISIBILITY_PRESET hidden)
 target_compile_options(uno-perception PRIVATE -Wall -Wextra)
 
+# --- the contract dump (header only: contract.hpp + nlohmann) ------------------------------------------
+add_executable(perception_contract tools/print_contract.cpp)
+target_include_directories(perception_contract PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(perception_contract PRIVATE nlohmann_json::nlohmann_json)
+target_compile_options(perception_contract PRIVATE -Wall -Wextra)
+
 # --- ctest ---------------------------------------------------------------------------------------
 add_executable(perception_unit tests/test_perception.cpp)
 target_link_libraries(perception_unit PRIVATE uno_perception_core)
 foreach(t corner_order synthetic_accuracy synthetic_distortion no_tag camera_info_rejected
-          image_header outlier_gate tag_offset json tags_config)
+          image_header outlier_gate tag_offset json tags_config contract_required)
   add_test(NAME perception_unit_${t} COMMAND perception_unit ${t})
   set_tests_properties(perception_unit_${t} PROPERTIES TIMEOUT 120)
 endforeach()

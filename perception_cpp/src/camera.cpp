@@ -6,6 +6,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "unoperception/contract.hpp"
 #include "unoperception/json.hpp"
 
 namespace unop {
@@ -18,7 +19,8 @@ cv::Matx33d CameraModel::R() const {
 cv::Vec3d CameraModel::t() const { return {table_from_camera(0, 3), table_from_camera(1, 3), table_from_camera(2, 3)}; }
 
 std::string validate_camera(const CameraModel& c) {
-  if (c.width <= 0 || c.height <= 0 || c.width > 8192 || c.height > 8192) return "image size out of range";
+  const int max_side = contract::camera_info::kMaxSide;
+  if (c.width <= 0 || c.height <= 0 || c.width > max_side || c.height > max_side) return "image size out of range";
   for (double v : {c.fx, c.fy, c.cx, c.cy, c.table_height_m})
     if (!std::isfinite(v)) return "intrinsics not finite";
   if (!(c.fx > 0) || !(c.fy > 0)) return "focal length must be > 0";
@@ -41,52 +43,58 @@ std::string validate_camera(const CameraModel& c) {
 }
 
 std::string parse_camera_info(const std::string& text, const std::string& expected_camera, CameraModel& out) {
-  json::Value v;
+  namespace f = contract::camera_info;
+  json::Json v;
   try {
     v = json::parse(text);
   } catch (const json::JsonError& e) {
     return std::string("camera info: ") + e.what();
   }
   if (!v.is_object()) return "camera info: not a JSON object";
-  auto req_num = [&](const char* k, double& dst) -> std::string {
-    const json::Value* f = v.find(k);
-    if (!f || !f->is_number()) return std::string("camera info: field ") + k + " missing or not a number";
-    dst = f->number;
+  auto field = [&](std::string_view k) { return json::find(v, k); };
+  auto req_num = [&](std::string_view k, double& dst) -> std::string {
+    const json::Json* x = field(k);
+    if (!x || !x->is_number()) return "camera info: field " + std::string(k) + " missing or not a number";
+    dst = x->get<double>();
     return "";
   };
-  const json::Value* schema = v.find("schema");
-  if (!schema || !schema->is_number() || schema->number != 1) return "camera info: schema must be 1";
+  const json::Json* schema = field(f::kSchema);
+  if (!schema || !schema->is_number() || schema->get<double>() != contract::kSchemaVersion)
+    return "camera info: schema must be " + std::to_string(contract::kSchemaVersion);
   CameraModel c;
-  if (const json::Value* cam = v.find("camera"); cam && cam->is_string()) c.camera = cam->string;
-  else return "camera info: field camera missing";
+  if (const json::Json* cam = field(f::kCamera); cam && cam->is_string()) c.camera = cam->get<std::string>();
+  else return "camera info: field " + std::string(f::kCamera) + " missing";
   if (!expected_camera.empty() && c.camera != expected_camera)
     return "camera info is for camera '" + c.camera + "', expected '" + expected_camera + "'";
   double w = 0, h = 0;
-  for (auto [k, dst] : {std::pair<const char*, double*>{"width", &w}, {"height", &h}, {"fx", &c.fx}, {"fy", &c.fy},
-                        {"cx", &c.cx}, {"cy", &c.cy}}) {
+  for (auto [k, dst] : {std::pair<std::string_view, double*>{f::kWidth, &w}, {f::kHeight, &h}, {f::kFx, &c.fx},
+                        {f::kFy, &c.fy}, {f::kCx, &c.cx}, {f::kCy, &c.cy}}) {
     std::string r = req_num(k, *dst);
     if (!r.empty()) return r;
   }
-  if (w != std::floor(w) || h != std::floor(h) || w <= 0 || h <= 0 || w > 8192 || h > 8192)
-    return "camera info: width/height must be integers in 1..8192";
+  if (w != std::floor(w) || h != std::floor(h) || w <= 0 || h <= 0 || w > f::kMaxSide || h > f::kMaxSide)
+    return "camera info: " + std::string(f::kWidth) + "/" + std::string(f::kHeight) + " must be integers in 1.." +
+           std::to_string(f::kMaxSide);
   c.width = static_cast<int>(w);
   c.height = static_cast<int>(h);
-  if (const json::Value* d = v.find("distortion"); d && !d->is_null()) {
-    if (!d->is_array()) return "camera info: distortion must be a list";
-    for (const auto& e : d->array) {
-      if (!e.is_number()) return "camera info: distortion must be numbers";
-      c.distortion.push_back(e.number);
+  if (const json::Json* d = field(f::kDistortion); d && !d->is_null()) {
+    if (!d->is_array()) return "camera info: " + std::string(f::kDistortion) + " must be a list";
+    for (const auto& e : *d) {
+      if (!e.is_number()) return "camera info: " + std::string(f::kDistortion) + " must be numbers";
+      c.distortion.push_back(e.get<double>());
     }
   }
-  const json::Value* T = v.find("table_from_camera");
-  if (!T || !T->is_array() || T->array.size() != 16) return "camera info: table_from_camera must be 16 numbers";
-  for (int i = 0; i < 16; ++i) {
-    if (!T->array[i].is_number()) return "camera info: table_from_camera must be 16 numbers";
-    c.table_from_camera.val[i] = T->array[i].number;
+  const std::string bad_T = "camera info: " + std::string(f::kTableFromCamera) + " must be " +
+                            std::to_string(f::kTableFromCameraSize) + " numbers";
+  const json::Json* T = field(f::kTableFromCamera);
+  if (!T || !T->is_array() || T->size() != f::kTableFromCameraSize) return bad_T;
+  for (size_t i = 0; i < f::kTableFromCameraSize; ++i) {
+    if (!(*T)[i].is_number()) return bad_T;
+    c.table_from_camera.val[i] = (*T)[i].get<double>();
   }
-  if (const json::Value* th = v.find("table_height_m"); th) {
-    if (!th->is_number()) return "camera info: table_height_m must be a number";
-    c.table_height_m = th->number;
+  if (const json::Json* th = field(f::kTableHeightM); th) {
+    if (!th->is_number()) return "camera info: " + std::string(f::kTableHeightM) + " must be a number";
+    c.table_height_m = th->get<double>();
   }
   std::string r = validate_camera(c);
   if (!r.empty()) return "camera info: " + r;

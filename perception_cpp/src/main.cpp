@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "unoperception/camera.hpp"
+#include "unoperception/contract.hpp"
 #include "unoperception/json.hpp"
 #include "unoperception/pipeline.hpp"
 #include "unoperception/synthetic.hpp"
@@ -158,24 +159,23 @@ int run_bench(const Options& o, const TagConfig& tags) {
   PipelineParams full = o.pipe;
   full.roi = false;
   run(full, f50, f99, fem, fed, fmissed);
-  std::printf("%s\n", json::Obj()
-                          .str("bench", "perception_detect")
-                          .integer("frames", o.bench)
-                          .integer("width", 640)
-                          .integer("height", 480)
-                          .num("decimate", o.pipe.detector.decimate)
-                          .integer("threads", o.pipe.detector.threads)
-                          .boolean("roi", o.pipe.roi)
-                          .integer("roi_frames", roi_frames)
-                          .num("detect_ms_p50", p50)
-                          .num("detect_ms_p99", p99)
-                          .num("full_frame_detect_ms_p50", f50)
-                          .num("full_frame_detect_ms_p99", f99)
-                          .num("position_error_mm_p50", em)
-                          .num("yaw_error_deg_p50", ed)
-                          .integer("missed", missed + fmissed)
-                          .done()
-                          .c_str());
+  json::Json out;
+  out["bench"] = "perception_detect";
+  out["frames"] = o.bench;
+  out["width"] = 640;
+  out["height"] = 480;
+  out["decimate"] = o.pipe.detector.decimate;
+  out["threads"] = o.pipe.detector.threads;
+  out["roi"] = o.pipe.roi;
+  out["roi_frames"] = roi_frames;
+  out["detect_ms_p50"] = p50;
+  out["detect_ms_p99"] = p99;
+  out["full_frame_detect_ms_p50"] = f50;
+  out["full_frame_detect_ms_p99"] = f99;
+  out["position_error_mm_p50"] = em;
+  out["yaw_error_deg_p50"] = ed;
+  out["missed"] = missed + fmissed;
+  std::printf("%s\n", json::dump(std::move(out)).c_str());
   return 0;
 }
 
@@ -269,19 +269,25 @@ struct App {
   }
 
   std::string pose_json(const FrameHeader& h, const PoseResult& p) {
-    return json::Obj()
-        .integer("schema", 1)
-        .integer("seq", h.seq)
-        .num("stamp_s", h.stamp_s)
-        .num("publish_wall_s", wall_now())
-        .num("x", p.pose.x)
-        .num("y", p.pose.y)
-        .num("theta", p.pose.theta)
-        .integer("tag_id", p.tag_id)
-        .str("object", p.object)
-        .str("source", "perception")
-        .raw("quality", json::Obj().boolean("ok", p.ok).str("reason", p.reason).num("decision_margin", p.decision_margin).done())
-        .done();
+    namespace f = contract::object_pose;
+    namespace q = contract::pose_quality;
+    json::Json quality;
+    quality[q::kOk] = p.ok;
+    quality[q::kReason] = p.reason;
+    quality[q::kDecisionMargin] = p.decision_margin;
+    json::Json m;
+    m[f::kSchema] = contract::kSchemaVersion;
+    m[f::kSeq] = h.seq;
+    m[f::kStampS] = h.stamp_s;
+    m[f::kPublishWallS] = wall_now();
+    m[f::kX] = p.pose.x;
+    m[f::kY] = p.pose.y;
+    m[f::kTheta] = p.pose.theta;
+    m[f::kTagId] = p.tag_id;
+    m[f::kObject] = p.object;
+    m[f::kSource] = f::kSourcePerception;
+    m[f::kQuality] = std::move(quality);
+    return json::dump(std::move(m));
   }
 
   void worker(ZenohTransport* tx) {
@@ -329,7 +335,61 @@ struct App {
     }
   }
 
+  // The keys inside counters, timing and detail are this sidecar's own (docs/perception.md).
+  json::Json counters_json() const {
+    json::Json c;
+    c["frames_in"] = frames_in.load();
+    c["poses_out"] = poses_out.load();
+    c["rejected"] = rejected.load();
+    c["bad_frames"] = bad_frames.load();
+    c["frames_processed"] = processed.load();
+    c["frames_dropped"] = dropped.load();
+    c["no_detection"] = no_detection.load();
+    c["unknown_tags"] = unknown_tags.load();
+    c["skipped_no_camera_info"] = skipped.load();
+    c["camera_info_received"] = info_received.load();
+    c["camera_info_rejected"] = info_rejected.load();
+    return c;
+  }
+
+  json::Json timing_json() const {  // stat_mu held
+    json::Json t;
+    t["detect_ms_p50"] = detect_ms.quantile(0.5);
+    t["detect_ms_p99"] = detect_ms.quantile(0.99);
+    t["process_ms_p50"] = process_ms.quantile(0.5);
+    t["process_ms_p99"] = process_ms.quantile(0.99);
+    t["frame_to_pose_ms_p50"] = frame_to_pose_ms.quantile(0.5);
+    t["frame_to_pose_ms_p99"] = frame_to_pose_ms.quantile(0.99);
+    return t;
+  }
+
+  json::Json detail_json(const std::string& reason, const std::string& cam_reason) const {  // stat_mu held
+    const auto& d = opt.pipe.detector;
+    json::Json ids = json::Json::array();
+    for (const TagSpec& t : pipe.tags().tags) ids.push_back(t.id);
+    json::Json detail;
+    detail["reason"] = reason;
+    detail["camera"] = opt.transport.camera;
+    detail["camera_info"] = cam_reason.empty() ? "ok" : cam_reason;
+    detail["last_bad_frame"] = last_bad_frame;
+    detail["last_rejected"] = last_reject;
+    detail["connect"] = opt.transport.connect;
+    detail["family"] = pipe.tags().family;
+    detail["tag_ids"] = std::move(ids);
+    detail["decimate"] = d.decimate;
+    detail["threads"] = d.threads;
+    detail["sharpening"] = d.sharpening;
+    detail["min_margin"] = opt.pipe.min_margin;
+    detail["max_jump_mm"] = 1000 * opt.pipe.gate.max_jump_m;
+    detail["max_jump_deg"] = opt.pipe.gate.max_jump_rad * 180 / M_PI;
+    detail["roi"] = opt.pipe.roi;
+    return detail;
+  }
+
   std::string status_json() {
+    namespace f = contract::component_status;
+    const std::string& prefix = opt.transport.prefix;
+    const std::string& camera = opt.transport.camera;
     std::string cam_reason = pipe.camera_reason();
     double uptime = std::chrono::duration<double>(Clock::now() - t_start).count();
     double last = last_frame_wall.load();
@@ -337,66 +397,28 @@ struct App {
     std::string state, reason;
     if (!cam_reason.empty()) {
       state = "waiting_camera_info";
-      reason = "no valid camera info on " + opt.transport.prefix + "/camera/" + opt.transport.camera + "/info: " + cam_reason;
+      reason = "no valid camera info on " + contract::key_expr(prefix, contract::kCameraInfo, camera) + ": " +
+               cam_reason;
     } else if (last == 0.0 || wall_now() - last > 2.0) {
       state = "waiting_frames";
-      reason = "no valid frame on " + opt.transport.prefix + "/camera/" + opt.transport.camera + "/image for 2 s";
+      reason = "no valid frame on " + contract::key_expr(prefix, contract::kCameraImage, camera) + " for 2 s";
     } else if (!last_skip.empty()) {
       state = "camera_info_mismatch";
       reason = last_skip;
     } else {
       state = "running";
     }
-    std::string ids = "[";
-    for (size_t i = 0; i < pipe.tags().tags.size(); ++i) ids += (i ? "," : "") + std::to_string(pipe.tags().tags[i].id);
-    ids += "]";
-    const auto& d = opt.pipe.detector;
-    return json::Obj()
-        .integer("schema", 1)
-        .str("component", "perception")
-        .str("state", state)
-        .str("version", UNOP_VERSION)
-        .integer("pid", getpid())
-        .num("uptime_s", uptime)
-        .raw("counters", json::Obj()
-                             .integer("frames_in", frames_in)
-                             .integer("poses_out", poses_out)
-                             .integer("rejected", rejected)
-                             .integer("bad_frames", bad_frames)
-                             .integer("frames_processed", processed)
-                             .integer("frames_dropped", dropped)
-                             .integer("no_detection", no_detection)
-                             .integer("unknown_tags", unknown_tags)
-                             .integer("skipped_no_camera_info", skipped)
-                             .integer("camera_info_received", info_received)
-                             .integer("camera_info_rejected", info_rejected)
-                             .done())
-        .raw("timing", json::Obj()
-                           .num("detect_ms_p50", detect_ms.quantile(0.5))
-                           .num("detect_ms_p99", detect_ms.quantile(0.99))
-                           .num("process_ms_p50", process_ms.quantile(0.5))
-                           .num("process_ms_p99", process_ms.quantile(0.99))
-                           .num("frame_to_pose_ms_p50", frame_to_pose_ms.quantile(0.5))
-                           .num("frame_to_pose_ms_p99", frame_to_pose_ms.quantile(0.99))
-                           .done())
-        .raw("detail", json::Obj()
-                           .str("reason", reason)
-                           .str("camera", opt.transport.camera)
-                           .str("camera_info", cam_reason.empty() ? "ok" : cam_reason)
-                           .str("last_bad_frame", last_bad_frame)
-                           .str("last_rejected", last_reject)
-                           .str("connect", opt.transport.connect)
-                           .str("family", pipe.tags().family)
-                           .raw("tag_ids", ids)
-                           .num("decimate", d.decimate)
-                           .integer("threads", d.threads)
-                           .num("sharpening", d.sharpening)
-                           .num("min_margin", opt.pipe.min_margin)
-                           .num("max_jump_mm", 1000 * opt.pipe.gate.max_jump_m)
-                           .num("max_jump_deg", opt.pipe.gate.max_jump_rad * 180 / M_PI)
-                           .boolean("roi", opt.pipe.roi)
-                           .done())
-        .done();
+    json::Json m;
+    m[f::kSchema] = contract::kSchemaVersion;
+    m[f::kComponent] = contract::kComponent;
+    m[f::kState] = state;
+    m[f::kVersion] = UNOP_VERSION;
+    m[f::kPid] = getpid();
+    m[f::kUptimeS] = uptime;
+    m[f::kCounters] = counters_json();
+    m[f::kTiming] = timing_json();
+    m[f::kDetail] = detail_json(reason, cam_reason);
+    return json::dump(std::move(m));
   }
 };
 
@@ -446,7 +468,8 @@ int main(int argc, char** argv) {
   }
   std::thread worker([&] { app.worker(tx.get()); });
   tx->query_info();
-  std::printf("READY perception %s/object/pose\n", opt.transport.prefix.c_str());
+  std::string pose_key = contract::key_expr(opt.transport.prefix, contract::kObjectPose, opt.transport.camera);
+  std::printf("READY perception %s\n", pose_key.c_str());
   std::fflush(stdout);
 
   auto next = Clock::now();

@@ -7,49 +7,56 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "unoperception/contract.hpp"
 #include "unoperception/json.hpp"
 
 namespace unop {
 
 std::string parse_image_header(const std::string& att, size_t payload_size, const std::string& expected_camera,
                                FrameHeader& out) {
+  namespace f = contract::image_header;
   if (att.empty()) return "missing attachment (ImageHeader)";
   if (att.size() > 64 * 1024) return "attachment too large";
-  json::Value v;
+  json::Json v;
   try {
     v = json::parse(att);
   } catch (const json::JsonError& e) {
     return std::string("attachment: ") + e.what();
   }
   if (!v.is_object()) return "attachment: not a JSON object";
-  const json::Value* schema = v.find("schema");
-  if (!schema || !schema->is_number() || schema->number != 1) return "attachment: schema must be 1";
+  const json::Json* schema = json::find(v, f::kSchema);
+  if (!schema || !schema->is_number() || schema->get<double>() != contract::kSchemaVersion)
+    return "attachment: schema must be " + std::to_string(contract::kSchemaVersion);
   FrameHeader h;
-  auto num = [&](const char* k, double& dst) -> bool {
-    const json::Value* f = v.find(k);
-    if (!f || !f->is_number()) return false;
-    dst = f->number;
+  auto num = [&](std::string_view k, double& dst) -> bool {
+    const json::Json* field = json::find(v, k);
+    if (!field || !field->is_number()) return false;
+    dst = field->get<double>();
     return true;
   };
-  auto integer = [&](const char* k, long long lo, long long hi, long long& dst) -> bool {
-    const json::Value* f = v.find(k);
-    if (!f || !f->is_number() || !f->integral || f->number < lo || f->number > hi) return false;
-    dst = static_cast<long long>(f->number);
+  auto integer = [&](std::string_view k, long long lo, long long hi, long long& dst) -> bool {
+    const json::Json* field = json::find(v, k);
+    if (!field || !field->is_number_integer()) return false;
+    double d = field->get<double>();
+    if (d < lo || d > hi) return false;
+    dst = static_cast<long long>(d);
     return true;
   };
-  if (const json::Value* c = v.find("camera"); c && c->is_string()) h.camera = c->string;
-  else return "attachment: camera missing";
+  auto missing = [](std::string_view k, const char* what) { return "attachment: " + std::string(k) + what; };
+  if (const json::Json* c = json::find(v, f::kCamera); c && c->is_string()) h.camera = c->get<std::string>();
+  else return missing(f::kCamera, " missing");
   if (!expected_camera.empty() && h.camera != expected_camera) return "frame from camera '" + h.camera + "'";
   long long w = 0, ht = 0, step = 0;
-  if (!integer("seq", -(1LL << 53), 1LL << 53, h.seq)) return "attachment: seq missing or not an integer";
-  if (!num("stamp_s", h.stamp_s)) return "attachment: stamp_s missing";
-  if (!num("publish_wall_s", h.publish_wall_s)) return "attachment: publish_wall_s missing";
-  if (!integer("width", 1, 8192, w) || !integer("height", 1, 8192, ht)) return "attachment: width/height invalid";
-  if (!integer("step", 1, 8192LL * 4, step)) return "attachment: step invalid";
-  const json::Value* e = v.find("encoding");
-  if (!e || !e->is_string()) return "attachment: encoding missing";
-  h.encoding = e->string;
-  if (h.encoding != "mono8" && h.encoding != "rgb8") return "unsupported encoding '" + h.encoding + "'";
+  if (!integer(f::kSeq, -(1LL << 53), 1LL << 53, h.seq)) return missing(f::kSeq, " missing or not an integer");
+  if (!num(f::kStampS, h.stamp_s)) return missing(f::kStampS, " missing");
+  if (!num(f::kPublishWallS, h.publish_wall_s)) return missing(f::kPublishWallS, " missing");
+  if (!integer(f::kWidth, 1, f::kMaxSide, w) || !integer(f::kHeight, 1, f::kMaxSide, ht))
+    return "attachment: " + std::string(f::kWidth) + "/" + std::string(f::kHeight) + " invalid";
+  if (!integer(f::kStep, 1, f::kMaxSide * 4LL, step)) return missing(f::kStep, " invalid");
+  const json::Json* e = json::find(v, f::kEncoding);
+  if (!e || !e->is_string()) return missing(f::kEncoding, " missing");
+  h.encoding = e->get<std::string>();
+  if (h.encoding != f::kMono8 && h.encoding != f::kRgb8) return "unsupported encoding '" + h.encoding + "'";
   h.width = static_cast<int>(w);
   h.height = static_cast<int>(ht);
   h.step = static_cast<int>(step);
@@ -134,7 +141,7 @@ std::shared_ptr<const CameraModel> Pipeline::camera() const {
 
 FrameResult Pipeline::process(const FrameHeader& h, const uint8_t* data) {
   cv::Mat grey;
-  if (h.encoding == "mono8") {
+  if (h.encoding == contract::image_header::kMono8) {
     grey = cv::Mat(h.height, h.width, CV_8UC1, const_cast<uint8_t*>(data), static_cast<size_t>(h.step));
   } else {
     cv::Mat rgb(h.height, h.width, CV_8UC3, const_cast<uint8_t*>(data), static_cast<size_t>(h.step));

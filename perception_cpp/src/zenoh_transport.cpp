@@ -8,6 +8,8 @@
 #include <pybind11/embed.h>
 #include <pybind11/functional.h>
 
+#include "unoperception/contract.hpp"
+
 namespace py = pybind11;
 
 namespace unop {
@@ -48,13 +50,11 @@ struct ZenohTransport::Impl {
     } catch (const py::error_already_set& e) {
       throw std::runtime_error("cannot open a Zenoh session to " + opt.connect + ": " + e.what());
     }
-    std::string pre = opt.prefix;
-    while (!pre.empty() && pre.back() == '/') pre.pop_back();
-    k_image = pre + "/camera/" + opt.camera + "/image";
-    k_info = pre + "/camera/" + opt.camera + "/info";
-    k_pose = pre + "/object/pose";
-    k_status = pre + "/status/perception";
-    k_alive = pre + "/alive/perception";
+    k_image = contract::key_expr(opt.prefix, contract::kCameraImage, opt.camera);
+    k_info = contract::key_expr(opt.prefix, contract::kCameraInfo, opt.camera);
+    k_pose = contract::key_expr(opt.prefix, contract::kObjectPose, opt.camera);
+    k_status = contract::key_expr(opt.prefix, contract::kStatus, opt.camera);
+    k_alive = contract::key_expr(opt.prefix, contract::kAlive, opt.camera);
     json_encoding = zenoh.attr("Encoding").attr("APPLICATION_JSON");
     pose_pub = session.attr("declare_publisher")(k_pose, py::arg("encoding") = json_encoding);
     status_pub = session.attr("declare_publisher")(k_status, py::arg("encoding") = json_encoding);

@@ -26,12 +26,12 @@ struct TransportOptions {
 };
 
 struct TransportHandlers {
-  // a sample on <prefix>/camera/<cam>/image: raw payload bytes (valid during the call) and the
+  // a sample on contract::kCameraImage: raw payload bytes (valid during the call) and the
   // attachment text (nullopt when absent or not UTF-8)
   std::function<void(const uint8_t* data, size_t size, const std::optional<std::string>& attachment)> on_frame;
-  // a CameraInfo payload (put on <prefix>/camera/<cam>/info or a reply to query_info())
+  // a CameraInfo payload (put on contract::kCameraInfo or a reply to query_info())
   std::function<void(const std::string& payload)> on_info;
-  // the ComponentStatus JSON to answer a query on <prefix>/status/perception
+  // the ComponentStatus JSON to answer a query on contract::kStatus
   std::function<std::string()> status;
 };
 

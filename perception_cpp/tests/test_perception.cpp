@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "unoperception/camera.hpp"
+#include "unoperception/contract.hpp"
 #include "unoperception/detector.hpp"
 #include "unoperception/json.hpp"
 #include "unoperception/pipeline.hpp"
@@ -37,17 +38,16 @@ static TagConfig one_tag(double size = 0.05, double height = 0.03) {
   return c;
 }
 
-static std::string camera_json(const CameraModel& c) {
-  std::string T = "[";
-  for (int i = 0; i < 16; ++i) T += (i ? "," : "") + json::number(c.table_from_camera.val[i]);
-  T += "]";
-  std::string D = "[";
-  for (size_t i = 0; i < c.distortion.size(); ++i) D += (i ? "," : "") + json::number(c.distortion[i]);
-  D += "]";
-  return json::Obj().integer("schema", 1).str("camera", c.camera).integer("width", c.width).integer("height", c.height)
-      .num("fx", c.fx).num("fy", c.fy).num("cx", c.cx).num("cy", c.cy).raw("distortion", D).raw("table_from_camera", T)
-      .num("table_height_m", c.table_height_m).done();
+static json::Json camera_message(const CameraModel& c) {
+  json::Json T = json::Json::array(), D = json::Json::array();
+  for (int i = 0; i < 16; ++i) T.push_back(c.table_from_camera.val[i]);
+  for (double d : c.distortion) D.push_back(d);
+  return {{"schema", 1},   {"camera", c.camera}, {"width", c.width},          {"height", c.height},
+          {"fx", c.fx},    {"fy", c.fy},         {"cx", c.cx},                {"cy", c.cy},
+          {"distortion", D}, {"table_from_camera", T}, {"table_height_m", c.table_height_m}};
 }
+
+static std::string camera_json(const CameraModel& c) { return json::dump(camera_message(c)); }
 
 // Corner order and axis convention of libapriltag, and the +0.5 px correction.
 static void corner_order() {
@@ -306,23 +306,80 @@ static void tag_offset() {
 
 static void json_case() {
   auto v = json::parse(R"({"a":[1,2.5,-3e2],"b":"x\"y\u00e9","c":true,"d":null,"e":{}})");
-  CHECK(v.find("a")->array.size() == 3);
-  CHECK(v.find("a")->array[2].number == -300);
-  CHECK(v.find("a")->array[0].integral && !v.find("a")->array[1].integral);
-  CHECK(v.find("b")->string == "x\"y\xc3\xa9");
-  CHECK(v.find("c")->boolean && v.find("d")->is_null() && v.find("e")->is_object());
-  for (const char* badj : {"", "{", "{\"a\":NaN}", "{\"a\":Infinity}", "[1,]", "{\"a\":1} x", "1e999", "\"\\q\""}) {
-    bool threw = false;
+  CHECK(json::find(v, "a")->size() == 3);
+  CHECK((*json::find(v, "a"))[2].get<double>() == -300);
+  CHECK((*json::find(v, "a"))[0].is_number_integer() && !(*json::find(v, "a"))[1].is_number_integer());
+  CHECK(json::find(v, "b")->get<std::string>() == "x\"y\xc3\xa9");
+  CHECK(json::find(v, "c")->get<bool>() && json::find(v, "d")->is_null() && json::find(v, "e")->is_object());
+  CHECK(json::find(v, "zz") == nullptr && json::find(*json::find(v, "a"), "a") == nullptr);
+  std::string deep(64, '['), too_deep(65, '[');  // a value at depth 64 is fine, at 65 it is not
+  deep += "1" + std::string(64, ']');
+  too_deep += "1" + std::string(65, ']');
+  CHECK(json::parse(deep).is_array());
+  for (std::string badj : {"", "{", "{\"a\":NaN}", "{\"a\":Infinity}", "{\"a\":-Infinity}", "[1,]", "{\"a\":1} x",
+                           "1e999", "-1e999", "\"\\q\"", "\"\xff\"", too_deep.c_str()}) {
+    std::string why;
     try {
       json::parse(badj);
-    } catch (const json::JsonError&) {
-      threw = true;
+    } catch (const json::JsonError& e) {
+      why = e.what();
     }
-    CHECK(threw);
+    std::printf("%-12.12s -> %s\n", badj.c_str(), why.c_str());
+    CHECK(why.rfind("invalid JSON", 0) == 0);
   }
-  std::string s = json::Obj().num("x", std::nan("")).str("q", "a\"b\n").integer("n", 5).done();
-  CHECK(s == "{\"x\":0.0,\"q\":\"a\\\"b\\n\",\"n\":5}");
-  CHECK(json::parse(json::Obj().num("t", 1723456789.123456).done()).find("t")->number == 1723456789.123456);
+  // never NaN/Inf on the wire, in nested values too; insertion order kept
+  json::Json o;
+  o["x"] = std::nan("");
+  o["q"] = "a\"b\n";
+  o["n"] = 5;
+  o["in"] = {{"y", HUGE_VAL}, {"z", json::Json::array({-HUGE_VAL, 1.5})}};
+  std::string s = json::dump(o);
+  std::printf("%s\n", s.c_str());
+  CHECK(s == "{\"x\":0.0,\"q\":\"a\\\"b\\n\",\"n\":5,\"in\":{\"y\":0.0,\"z\":[0.0,1.5]}}");
+  CHECK(json::parse(json::dump({{"t", 1723456789.123456}})).at("t").get<double>() == 1723456789.123456);
+  CHECK(json::dump({{"bad", "\xff"}}) == "{\"bad\":\"\xef\xbf\xbd\"}");  // invalid UTF-8 replaced, not thrown
+}
+
+// "schema" (protocol.decode insists on it) or one of the model's required fields
+template <typename Required>
+static bool required_field(std::string_view field, const Required& required) {
+  return field == "schema" || std::find(required.begin(), required.end(), field) != required.end();
+}
+
+// The fields contract.hpp calls required are exactly the ones the readers refuse to go without.
+static void contract_required() {
+  namespace c = contract;
+  CameraModel good = top_camera(640, 480, 600, 0.6);
+  CameraModel cam;
+  const json::Json info = camera_message(good);
+  CHECK(info.size() == c::camera_info::kFields.size());
+  for (std::string_view f : c::camera_info::kFields) {
+    json::Json m = info;
+    CHECK(m.erase(std::string(f)) == 1);
+    std::string r = parse_camera_info(json::dump(m), "top", cam);
+    std::printf("CameraInfo without %-18s -> %s\n", std::string(f).c_str(), r.empty() ? "accepted" : r.c_str());
+    CHECK(r.empty() != required_field(f, c::camera_info::kRequired));
+  }
+  const json::Json header = {{"schema", 1}, {"camera", "top"}, {"seq", 3},  {"stamp_s", 1.5},       {"publish_wall_s", 2.5},
+                             {"width", 4},  {"height", 2},     {"encoding", "mono8"}, {"step", 4}};
+  FrameHeader h;
+  CHECK(header.size() == c::image_header::kFields.size());
+  CHECK(parse_image_header(json::dump(header), 8, "top", h).empty());
+  for (std::string_view f : c::image_header::kFields) {
+    json::Json m = header;
+    CHECK(m.erase(std::string(f)) == 1);
+    std::string r = parse_image_header(json::dump(m), 8, "top", h);
+    std::printf("ImageHeader without %-14s -> %s\n", std::string(f).c_str(), r.empty() ? "accepted" : r.c_str());
+    CHECK(r.empty() != required_field(f, c::image_header::kRequired));
+  }
+  for (std::string_view e : c::image_header::kEncodings) {
+    json::Json m = header;
+    m["encoding"] = e;
+    m["step"] = e == c::image_header::kRgb8 ? 12 : 4;
+    CHECK(parse_image_header(json::dump(m), e == c::image_header::kRgb8 ? 24 : 8, "top", h).empty());
+  }
+  CHECK(c::key_expr("uno/panda/", c::kCameraImage, "top") == "uno/panda/camera/top/image");
+  CHECK(c::key_expr("uno/panda", c::kStatus, "top") == "uno/panda/status/perception");
 }
 
 static void tags_config() {
@@ -344,6 +401,7 @@ int main(int argc, char** argv) {
       {"camera_info_rejected", camera_info_rejected}, {"image_header", image_header},
       {"outlier_gate", outlier_gate},   {"tag_offset", tag_offset},
       {"json", json_case},              {"tags_config", tags_config},
+      {"contract_required", contract_required},
   };
   std::vector<std::string> run;
   for (int i = 1; i < argc; ++i) run.push_back(argv[i]);

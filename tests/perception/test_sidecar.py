@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import zenoh
 from unopush.bench.perception import BINARY, SynthCamera, apriltag_texture, image_header, render_tag, tags_file
+from unopush.protocol import ComponentStatus, ObjectPose, decode
 
 from tests.support.processes import REPO, ManagedProcess
 
@@ -54,7 +55,9 @@ def start_sidecar(endpoint: str, keys, tmp_path: Path, *extra: str) -> ManagedPr
 def status(session: zenoh.Session, keys) -> dict:
     for r in session.get(keys.status("perception"), timeout=2.0):
         if r.ok is not None:
-            return json.loads(r.ok.payload.to_bytes())
+            payload = r.ok.payload.to_bytes()
+            decode(ComponentStatus, payload)  # a valid ComponentStatus of protocol.py in every state
+            return json.loads(payload)
     raise AssertionError("no status reply")
 
 
@@ -88,6 +91,7 @@ def test_pose_matches_known_pose(router_endpoint, session, keys, tmp_path):
                 put_frame(pub, i, img)
             m = poses.wait_seq(i)
             assert m is not None, proc.output()
+            decode(ObjectPose, m)  # what the service's subscriber accepts
             assert m["schema"] == 1 and m["source"] == "perception" and m["object"] == "X" and m["tag_id"] == 0
             assert m["stamp_s"] == pytest.approx(10.0 + 0.05 * i)
             assert all(math.isfinite(m[k]) for k in ("x", "y", "theta", "publish_wall_s"))

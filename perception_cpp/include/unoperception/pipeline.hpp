@@ -14,6 +14,7 @@
 #include <opencv2/core.hpp>
 
 #include "unoperception/camera.hpp"
+#include "unoperception/contract.hpp"
 #include "unoperception/detector.hpp"
 #include "unoperception/tags.hpp"
 
@@ -27,7 +28,7 @@ struct FrameHeader {
   int width = 0, height = 0;
   std::string encoding;  // mono8 | rgb8
   int step = 0;
-  int channels() const { return encoding == "rgb8" ? 3 : 1; }
+  int channels() const { return encoding == contract::image_header::kRgb8 ? 3 : 1; }
 };
 
 // Validate an ImageHeader attachment against the payload size. "" or the reason.

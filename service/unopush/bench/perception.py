@@ -22,8 +22,12 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import zenoh
 
 REPO = Path(__file__).resolve().parents[3]
 BINARY = Path(os.environ.get("UNOPUSH_PERCEPTION_BIN", REPO / "build" / "perception_cpp" / "uno-perception"))
@@ -133,29 +137,137 @@ def _pct(v: list[float], q: float) -> float:
     return round(float(np.percentile(np.asarray(v), q)), 3) if v else float("nan")
 
 
-def main(argv: list[str]) -> int:
-    import zenoh
+@dataclass
+class _BenchArgs:
+    as_json: bool
+    n_frames: int
+    rate_hz: float
+    sidecar_args: list[str]  # everything after "--"
 
-    from unopush.protocol import Keys
-    from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
 
+def _parse_args(argv: list[str]) -> _BenchArgs:
     extra = argv[argv.index("--") + 1:] if "--" in argv else []  # passed on to the sidecar
     argv = argv[:argv.index("--")] if "--" in argv else argv
-    as_json = "--json" in argv
-    n_frames = int(argv[argv.index("--frames") + 1]) if "--frames" in argv else 300
-    rate = float(argv[argv.index("--rate") + 1]) if "--rate" in argv else 25.0
-    if not BINARY.exists():
-        print(f"uno-perception not built at {BINARY} (make cpp)", file=sys.stderr)
-        return 1
-    cam = SynthCamera()
+    return _BenchArgs(as_json="--json" in argv,
+                     n_frames=int(argv[argv.index("--frames") + 1]) if "--frames" in argv else 300,
+                     rate_hz=float(argv[argv.index("--rate") + 1]) if "--rate" in argv else 25.0,
+                     sidecar_args=extra)
+
+
+def _prerender(cam: SynthCamera) -> tuple[list[bytes], list[tuple[float, float, float]]]:
+    """60 frames of the tag moving on an ellipse and their true poses; pre-rendered so rendering is not timed."""
     tex = apriltag_texture(0)
     rng = np.random.default_rng(1)
     frames, truth = [], []
-    for k in range(60):  # the tag moves on an ellipse; pre-rendered so rendering is not timed
+    for k in range(60):
         a = 2 * np.pi * k / 60
         x, y, th = 0.08 * np.cos(a), 0.06 * np.sin(a), float(np.arctan2(np.sin(a + 0.3), np.cos(a + 0.3)))
         frames.append(render_tag(cam, 0, 0.05, x, y, 0.03, th, texture=tex, rng=rng).tobytes())
         truth.append((x, y, th))
+    return frames, truth
+
+
+class _PoseCollector:
+    """Arrival time (time.time()) and message of every ObjectPose, by seq."""
+
+    def __init__(self) -> None:
+        self.arrivals: dict[int, tuple[float, dict]] = {}
+        self.cond = threading.Condition()
+
+    def on_pose(self, sample: zenoh.Sample) -> None:
+        t = time.time()
+        msg = json.loads(sample.payload.to_bytes())
+        with self.cond:
+            self.arrivals[int(msg["seq"])] = (t, msg)
+            self.cond.notify_all()
+
+    def wait_for(self, seq: int, timeout: float) -> None:
+        with self.cond:
+            self.cond.wait_for(lambda: seq in self.arrivals, timeout=timeout)
+
+
+def _start_sidecar(endpoint: str, prefix: str, tags: Path, extra: list[str]) -> subprocess.Popen:
+    return subprocess.Popen([str(BINARY), "--connect", endpoint, "--prefix", prefix, "--camera", "top",
+                             "--tags", str(tags), *extra], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, start_new_session=True)
+
+
+def _wait_ready(proc: subprocess.Popen, timeout_s: float = 30) -> bool:
+    """Wait for the READY line (or EOF, or the timeout); then drain stdout. False when the sidecar exited."""
+    deadline = time.monotonic() + timeout_s
+    assert proc.stdout is not None
+    while True:
+        line = proc.stdout.readline()
+        if line.startswith("READY") or not line or time.monotonic() > deadline:
+            break
+    if proc.poll() is not None:
+        return False
+    threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()  # drain
+    return True
+
+
+def _stop_sidecar(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(5)
+
+
+def _publish_frames(pub, cam: SynthCamera, frames: list[bytes], count: int, rate_hz: float) -> dict[int, float]:
+    """Publish `count` frames at `rate_hz`; the wall time of each publish by seq."""
+    sent: dict[int, float] = {}
+    period = 1.0 / rate_hz
+    t_next = time.monotonic()
+    for i in range(count):
+        hdr = image_header(i, 0.04 * i, cam.width, cam.height)
+        t_pub = time.time()
+        hdr["publish_wall_s"] = t_pub
+        pub.put(frames[i % len(frames)], attachment=json.dumps(hdr).encode())
+        sent[i] = t_pub
+        t_next += period
+        time.sleep(max(0.0, t_next - time.monotonic()))
+    return sent
+
+
+def _query_status(session, keys) -> dict:
+    status = {}
+    for r in session.get(keys.status("perception"), timeout=2.0):
+        if r.ok is not None:
+            status = json.loads(r.ok.payload.to_bytes())
+    return status
+
+
+def _summary(args: _BenchArgs, cam: SynthCamera, truth: list[tuple[float, float, float]], sent: dict[int, float],
+            arrivals: dict[int, tuple[float, dict]], warmup: int, status: dict) -> dict:
+    lat, err_mm = [], []
+    for i in range(warmup, args.n_frames + warmup):
+        if i in arrivals:
+            t, msg = arrivals[i]
+            lat.append(1000 * (t - sent[i]))
+            x, y, _ = truth[i % len(truth)]
+            err_mm.append(1000 * float(np.hypot(msg["x"] - x, msg["y"] - y)))
+    timing = status.get("timing", {})
+    return {"bench": "perception", "detect_ms_p50": round(timing.get("detect_ms_p50", float("nan")), 3),
+            "detect_ms_p99": round(timing.get("detect_ms_p99", float("nan")), 3),
+            "frame_to_pose_ms_p50": _pct(lat, 50), "frame_to_pose_ms_p99": _pct(lat, 99),
+            "width": cam.width, "height": cam.height, "frames": args.n_frames, "poses": len(lat),
+            "rate_hz": args.rate_hz, "position_error_mm_p50": _pct(err_mm, 50),
+            "frames_dropped": status.get("counters", {}).get("frames_dropped"), "sidecar_args": args.sidecar_args}
+
+
+def main(argv: list[str]) -> int:
+    from unopush.protocol import Keys
+    from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
+
+    args = _parse_args(argv)
+    if not BINARY.exists():
+        print(f"uno-perception not built at {BINARY} (make cpp)", file=sys.stderr)
+        return 1
+    cam = SynthCamera()
+    frames, truth = _prerender(cam)
 
     endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
     keys = Keys(f"uno/bench{os.getpid()}")
@@ -167,66 +279,19 @@ def main(argv: list[str]) -> int:
     try:
         info = json.dumps(cam.info()).encode()
         info_q = session.declare_queryable(keys.camera_info("top"), lambda q: q.reply(q.key_expr, info))
-        arrivals: dict[int, tuple[float, dict]] = {}
-        got = threading.Condition()
-
-        def on_pose(sample: zenoh.Sample) -> None:
-            t = time.time()
-            msg = json.loads(sample.payload.to_bytes())
-            with got:
-                arrivals[int(msg["seq"])] = (t, msg)
-                got.notify_all()
-
-        pose_sub = session.declare_subscriber(keys.object_pose, on_pose)
-        proc = subprocess.Popen([str(BINARY), "--connect", endpoint, "--prefix", keys.prefix, "--camera", "top",
-                                 "--tags", str(tags), *extra], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                text=True, start_new_session=True)
-        deadline = time.monotonic() + 30
-        assert proc.stdout is not None
-        while True:
-            line = proc.stdout.readline()
-            if line.startswith("READY") or not line or time.monotonic() > deadline:
-                break
-        if proc.poll() is not None:
+        poses = _PoseCollector()
+        pose_sub = session.declare_subscriber(keys.object_pose, poses.on_pose)
+        proc = _start_sidecar(endpoint, keys.prefix, tags, args.sidecar_args)
+        if not _wait_ready(proc):
             print(f"uno-perception exited early ({proc.returncode})", file=sys.stderr)
             return 1
-        threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()  # drain
-
         pub = session.declare_publisher(keys.camera_image("top"))
-        sent: dict[int, float] = {}
-        period = 1.0 / rate
         warmup = 20
-        t_next = time.monotonic()
-        for i in range(n_frames + warmup):
-            hdr = image_header(i, 0.04 * i, cam.width, cam.height)
-            t_pub = time.time()
-            hdr["publish_wall_s"] = t_pub
-            pub.put(frames[i % len(frames)], attachment=json.dumps(hdr).encode())
-            sent[i] = t_pub
-            t_next += period
-            time.sleep(max(0.0, t_next - time.monotonic()))
-        with got:
-            got.wait_for(lambda: (n_frames + warmup - 1) in arrivals, timeout=2.0)
-        lat, err_mm = [], []
-        for i in range(warmup, n_frames + warmup):
-            if i in arrivals:
-                t, msg = arrivals[i]
-                lat.append(1000 * (t - sent[i]))
-                x, y, _ = truth[i % len(truth)]
-                err_mm.append(1000 * float(np.hypot(msg["x"] - x, msg["y"] - y)))
-        status = {}
-        for r in session.get(keys.status("perception"), timeout=2.0):
-            if r.ok is not None:
-                status = json.loads(r.ok.payload.to_bytes())
-        timing = status.get("timing", {})
-        out = {"bench": "perception", "detect_ms_p50": round(timing.get("detect_ms_p50", float("nan")), 3),
-               "detect_ms_p99": round(timing.get("detect_ms_p99", float("nan")), 3),
-               "frame_to_pose_ms_p50": _pct(lat, 50), "frame_to_pose_ms_p99": _pct(lat, 99),
-               "width": cam.width, "height": cam.height, "frames": n_frames, "poses": len(lat),
-               "rate_hz": rate, "position_error_mm_p50": _pct(err_mm, 50),
-               "frames_dropped": status.get("counters", {}).get("frames_dropped"), "sidecar_args": extra}
-        if not as_json:
-            print(f"perception: {len(lat)}/{n_frames} poses, frame->pose p50 {out['frame_to_pose_ms_p50']} ms "
+        sent = _publish_frames(pub, cam, frames, args.n_frames + warmup, args.rate_hz)
+        poses.wait_for(args.n_frames + warmup - 1, timeout=2.0)
+        out = _summary(args, cam, truth, sent, poses.arrivals, warmup, _query_status(session, keys))
+        if not args.as_json:
+            print(f"perception: {out['poses']}/{args.n_frames} poses, frame->pose p50 {out['frame_to_pose_ms_p50']} ms "
                   f"p99 {out['frame_to_pose_ms_p99']} ms, detect p50 {out['detect_ms_p50']} ms")
         print(json.dumps(out))
         pose_sub.undeclare()
@@ -234,13 +299,8 @@ def main(argv: list[str]) -> int:
         pub.undeclare()
         return 0
     finally:
-        if proc is not None and proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGTERM)
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait(5)
+        if proc is not None:
+            _stop_sidecar(proc)
         session.close()
         router.close()
         tmp.cleanup()
