@@ -14,6 +14,7 @@ from typing import Annotated, Any, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from unopush.core.workspace import Workspace
 from unopush.errors import ProtocolError
 
 SCHEMA_VERSION = 1
@@ -22,6 +23,8 @@ DEFAULT_PREFIX = "uno/panda"
 MAX_MESSAGE_BYTES = 256 * 1024
 # Waypoint lists inside goals and end-effector polylines.
 MAX_POINTS = 20_000
+# Vertices of a workspace polygon.
+MAX_WORKSPACE_VERTICES = 256
 JSON_ENCODING = "application/json"
 
 
@@ -150,6 +153,7 @@ class Keys:
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Point2 = Annotated[list[Finite], Field(min_length=2, max_length=2)]
 Point3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+Interval = Annotated[list[Finite], Field(min_length=2, max_length=2)]  # [min, max]
 Name = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
 Text = Annotated[str, Field(max_length=1000)]
 
@@ -491,6 +495,48 @@ class GoalStatusList(Message):
 # ---------------------------------------------------------------------------------------------
 # status heartbeat and model store
 
+class WorkspaceRegion(Part):
+    """Where the pusher may go, table frame (m): a convex polygon with counter-clockwise ``vertices``
+    (boundary included). ``x`` and ``y`` are its bounds [min, max], so a reader that knows only
+    rectangles keeps working: a rectangle's four vertices are exactly its bounds."""
+
+    kind: Literal["polygon"] = "polygon"
+    vertices: Annotated[list[Point2], Field(min_length=3, max_length=MAX_WORKSPACE_VERTICES)]
+    x: Interval
+    y: Interval
+
+    @model_validator(mode="after")
+    def _valid_polygon(self) -> WorkspaceRegion:
+        bounds = self.to_workspace().bounds  # ValueError: not a convex counter-clockwise polygon
+        if (tuple(self.x), tuple(self.y)) != bounds:
+            raise ValueError(f"x and y must be the bounds of the vertices, {[list(b) for b in bounds]}")
+        return self
+
+    @classmethod
+    def from_workspace(cls, ws: Workspace) -> WorkspaceRegion:
+        (x0, x1), (y0, y1) = ws.bounds
+        return cls(vertices=[list(v) for v in ws.vertices], x=[x0, x1], y=[y0, y1])
+
+    def to_workspace(self) -> Workspace:
+        return Workspace.polygon(self.vertices)
+
+
+class EndpointInfo(Part):
+    """What a client of a robot endpoint needs to know, published in its ``status/endpoint`` (see
+    ``ComponentStatus.endpoint``); endpoint-specific extras stay in ``ComponentStatus.detail``."""
+
+    kind: Literal["sim", "franka"]
+    mode: Literal["lockstep", "realtime"]
+    workspace: WorkspaceRegion
+    push_height_m: Annotated[Finite, Field(ge=0.0)]          # pusher tip above the table while pushing
+    pusher_radius_m: Annotated[Finite, Field(gt=0.0)]
+    speed_limit_mps: Annotated[Finite, Field(gt=0.0)]        # faster commands are refused
+    max_path_length_m: Annotated[Finite, Field(gt=0.0)]      # longer paths are refused
+    retract_m: Annotated[Finite, Field(ge=0.0)]              # "safe" lifts the tip by this much
+    command_timeout_s: Annotated[Finite, Field(ge=0.0)]      # moving without a command this long: stop (0: off)
+    tick_s: Annotated[Finite, Field(gt=0.0)] | None = None   # the sim's lockstep tick of sim time
+
+
 class ComponentStatus(Message):
     component: str
     state: str
@@ -500,6 +546,7 @@ class ComponentStatus(Message):
     counters: dict[str, int] = {}
     timing: dict[str, Finite] = {}
     detail: dict[str, Any] = {}
+    endpoint: EndpointInfo | None = None  # robot endpoints only
 
 
 class ModelSummary(Part):

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from unopush.endpoint.guard import Workspace
+from unopush.core.workspace import Workspace
+from unopush.endpoint.guard import DEFAULT_WORKSPACE
 from unopush.protocol import DEFAULT_PREFIX
 from unopush.transport.session import DEFAULT_ENDPOINT
 
@@ -35,7 +36,7 @@ class SceneConfig:
     table_center_x_m: float = -0.1
     arm: bool = True                 # False: a free kinematic pusher (physics-level tests)
     arm_visible: bool = False        # draw the Panda in the camera image (it can occlude the tag)
-    workspace: Workspace = field(default_factory=Workspace)
+    workspace: Workspace = DEFAULT_WORKSPACE  # where the pusher may go (table frame, m)
     camera: CameraConfig = field(default_factory=CameraConfig)
 
     @property

@@ -12,7 +12,6 @@ import os
 import queue
 import threading
 import time
-from dataclasses import replace
 from typing import Any
 
 import zenoh
@@ -26,12 +25,14 @@ from unopush.protocol import (
     ComponentStatus,
     EeCommand,
     EeState,
+    EndpointInfo,
     ImageHeader,
     Keys,
     ObjectPose,
     SimReset,
     SimResetReply,
     TruthPose,
+    WorkspaceRegion,
     decode,
 )
 from unopush.transport.session import ZenohConfig, open_session
@@ -79,6 +80,7 @@ class SimEndpoint:
         self._pose_seq = 0
         self._ready = threading.Event()
         self._error: BaseException | None = None
+        self._info = self.info()  # fixed by the configuration
 
     # -- lifecycle --------------------------------------------------------------------------------
 
@@ -422,19 +424,23 @@ class SimEndpoint:
                                        table_from_camera=[float(v) for v in m["table_from_camera"].ravel()])
         self.pub_info.put(self._camera_info.to_bytes())
 
+    def info(self) -> EndpointInfo:
+        """What a client needs to know about this endpoint (``ComponentStatus.endpoint``)."""
+        cfg, sc = self.cfg, self.cfg.scene
+        return EndpointInfo(kind="sim", mode=cfg.mode, workspace=WorkspaceRegion.from_workspace(sc.workspace),
+                            push_height_m=sc.push_height_m, pusher_radius_m=sc.pusher_radius_m,
+                            speed_limit_mps=cfg.speed_limit_mps, max_path_length_m=cfg.max_path_length_m,
+                            retract_m=sc.retract_m, command_timeout_s=cfg.command_timeout_s, tick_s=cfg.tick_s)
+
     def detail(self) -> dict[str, Any]:
-        sc = self.cfg.scene
-        return {"kind": "sim", "workspace": {"x": list(sc.workspace.x), "y": list(sc.workspace.y)},
-                "push_height_m": sc.push_height_m, "pusher_radius_m": sc.pusher_radius_m,
-                "speed_limit_mps": self.cfg.speed_limit_mps, "mode": self.cfg.mode, "object": self.spec.name,
-                "tag_id": self.spec.tag.id, "retract_m": sc.retract_m, "tick_s": self.cfg.tick_s,
-                "command_timeout_s": self.cfg.command_timeout_s, "camera": self.cfg.camera, "seed": self.seed}
+        """The sim's own extras of its status: the scene it simulates."""
+        return {"object": self.spec.name, "tag_id": self.spec.tag.id, "camera": self.cfg.camera, "seed": self.seed}
 
     def _status(self) -> ComponentStatus:
         return ComponentStatus(component="endpoint", state="running" if self._ready.is_set() else "starting",
                                version=VERSION, pid=os.getpid(), uptime_s=time.monotonic() - self.started,
                                counters={**self.counters, **self.guard.counters()}, timing=dict(self.timing),
-                               detail=self.detail())
+                               detail=self.detail(), endpoint=self._info)
 
     def _heartbeat(self) -> None:
         self._status_bytes = self._status().to_bytes()
@@ -442,6 +448,3 @@ class SimEndpoint:
         if self._camera_info is not None:
             self.pub_info.put(self._camera_info.to_bytes())
 
-
-def with_overrides(cfg: SimConfig, **kw: Any) -> SimConfig:
-    return replace(cfg, **kw)

@@ -9,6 +9,7 @@ from unopush.core.mpc import MPCConfig
 from unopush.core.session import Tracker, TrackerConfig
 from unopush.core.synthetic import BOX_B, CYLINDER_X
 from unopush.core.trajectories import circle
+from unopush.core.workspace import Workspace
 
 
 class _Models:
@@ -92,7 +93,7 @@ def test_reposition_goes_the_other_way_round_at_the_workspace_edge():
     cut through the object): the executor goes round the -x side instead."""
     from unopush.core.execution import ExecutionConfig, PushExecutor
 
-    ex = PushExecutor(ExecutionConfig(workspace=((-0.22, 0.18), (-0.30, 0.30))))
+    ex = PushExecutor(ExecutionConfig(workspace=Workspace.rectangle((-0.22, 0.18), (-0.30, 0.30))))
     pose = np.array([0.10, 0.0, 0.0])
     pusher = np.array([0.10, -0.12])  # body angle -90 deg on the virtual circle
     ex.start(np.array([np.pi / 3, 0.0]), pose, pusher)  # P at +60 deg: the short way crosses x = 0.22

@@ -5,7 +5,8 @@ from __future__ import annotations
 import threading
 
 import pytest
-from unopush.endpoint import CommandGuard, GuardLimits, Workspace
+from unopush.core.workspace import Workspace
+from unopush.endpoint import CommandGuard, GuardLimits, outside_reason
 from unopush.protocol import EeCommand, LeaseRequest
 
 GRACE_S = 2.0
@@ -26,7 +27,7 @@ def clock():
 
 @pytest.fixture
 def guard(clock):
-    lim = GuardLimits(workspace=Workspace(x=(-0.2, 0.2), y=(-0.3, 0.3)), speed_limit_mps=0.1,
+    lim = GuardLimits(workspace=Workspace.rectangle((-0.2, 0.2), (-0.3, 0.3)), speed_limit_mps=0.1,
                       max_path_length_m=1.0, lease_token_grace_s=GRACE_S)
     return CommandGuard(lim, clock=clock)
 
@@ -179,3 +180,21 @@ def test_a_new_holder_is_not_confused_with_the_lost_one(guard):
     held(guard, "b")  # before the endpoint thread looked
     assert guard.check(cmd(1, client="b")).accepted
     assert guard.take_lease_lost() == {"a"} and guard.holder == "b"
+
+
+def test_points_on_the_workspace_boundary_are_accepted(guard):
+    held(guard)
+    corners = ((-0.2, -0.3), (0.2, -0.3), (0.2, 0.3))
+    assert guard.check(cmd(1, points=corners)).accepted
+
+
+@pytest.mark.parametrize("point, reason", [
+    ((0.05, 0.05), None),
+    ((0.1, 0.1), None),                        # on the hypotenuse
+    ((0.15, 0.1), "outside workspace"),        # within the bounds, beyond the hypotenuse
+    ((0.25, 0.0), "outside workspace on x"),   # beyond the bounds: the axis is named as for a rectangle
+    ((0.0, -0.01), "outside workspace on y"),
+])
+def test_polygon_workspace_refusals(point, reason):
+    triangle = Workspace.polygon([(0.0, 0.0), (0.2, 0.0), (0.0, 0.2)])
+    assert outside_reason(triangle, *point) == reason

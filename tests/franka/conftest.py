@@ -13,7 +13,7 @@ import sys
 
 import pytest
 
-from tests.sim.helpers import SimClient
+from tests.support.endpoint_client import EndpointTestClient
 from tests.support.processes import ManagedProcess, unopush
 
 # the table frame sits 0.40 m above the robot base, 0.50 m in front of it: push height 0.42 m in
@@ -61,7 +61,7 @@ def bridge(franky_sim, robot_host, mod_router, mod_keys, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def client(bridge, mod_router, mod_keys):
-    c = SimClient(mod_router, mod_keys, client_id="tester", auto_ack=False)
+    c = EndpointTestClient(mod_router, mod_keys, client_id="tester", auto_ack=False)
     assert c.acquire().granted
     yield c
     c.close()

@@ -11,10 +11,11 @@ import time
 
 import numpy as np
 import pytest
+from unopush.endpoint import DEFAULT_WORKSPACE
 from unopush.protocol import ComponentStatus, decode
 
 from tests.franka.conftest import PUSH_HEIGHT_M
-from tests.sim.helpers import SimClient
+from tests.support.endpoint_client import EndpointTestClient
 
 pytestmark = pytest.mark.integration
 
@@ -50,12 +51,12 @@ def _go_to(client, xy, speed=0.05):
     return client.wait_state(lambda s: s.command_seq == rep.seq and s.status in ("done", "fault"), MOVE_TIMEOUT_S)
 
 
-def test_status_detail(client, mod_keys, robot_host):
+def test_status_describes_the_endpoint(client, mod_keys, robot_host):
     st = decode(ComponentStatus, client.query(mod_keys.status("endpoint")))
-    d = st.detail
-    assert d["kind"] == "franka" and d["host"] == robot_host and d["connected"]
-    assert d["workspace"]["x"][0] < d["workspace"]["x"][1]
-    assert d["push_height_m"] == PUSH_HEIGHT_M and d["speed_limit_mps"] == 0.1
+    d, info = st.detail, st.endpoint
+    assert info.kind == "franka" and info.mode == "realtime" and d["host"] == robot_host and d["connected"]
+    assert info.workspace.to_workspace() == DEFAULT_WORKSPACE
+    assert info.push_height_m == PUSH_HEIGHT_M and info.speed_limit_mps == 0.1 and info.tick_s is None
 
 
 def test_path_is_followed_at_height_and_speed(client):
@@ -127,7 +128,7 @@ def test_refusals_move_nothing(client, mod_router, mod_keys):
     assert st.status == "refused"
     assert np.linalg.norm(np.array(st.position) - before.position) < NOTHING_MOVED_M
     assert st.command_seq == before.command_seq
-    other = SimClient(mod_router, mod_keys, client_id="other", auto_ack=False)
+    other = EndpointTestClient(mod_router, mod_keys, client_id="other", auto_ack=False)
     try:
         rep = other.acquire()
         assert not rep.granted and rep.reason == "held by tester"
@@ -158,7 +159,7 @@ def test_stop_command_stops(client):
 
 def test_lost_token_stops_and_frees_the_lease(client, mod_router, mod_keys):
     client.release()
-    mortal = SimClient(mod_router, mod_keys, client_id="mortal", auto_ack=False)
+    mortal = EndpointTestClient(mod_router, mod_keys, client_id="mortal", auto_ack=False)
     try:
         _lose_token(client, mortal)
     finally:

@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from unopush.core.workspace import Workspace
+from unopush.endpoint import DEFAULT_WORKSPACE
 from unopush.errors import ConfigError
 from unopush.franka.bridge import _ahead
 from unopush.franka.config import TablePose, load_config
@@ -31,6 +33,17 @@ def test_config_file_nested_and_overrides(tmp_path):
     f.write_text(json.dumps({"table_pose": {"z": 0.3}, "workspace": {"x": [-0.1, 0.1]}, "push_height_m": 0.015}))
     c = load_config(f, host="h", push_height_m=None)
     assert c.table_pose.z == 0.3 and c.workspace.x == (-0.1, 0.1) and c.push_height_m == 0.015
+    assert c.workspace == Workspace.rectangle((-0.1, 0.1), DEFAULT_WORKSPACE.y)  # y kept from the default
+
+
+def test_config_file_polygon_workspace(tmp_path):
+    f = tmp_path / "f.json"
+    tri = [[-0.1, -0.2], [0.15, 0.0], [-0.1, 0.2]]
+    f.write_text(json.dumps({"workspace": {"polygon": tri}}))
+    c = load_config(f)
+    assert c.workspace == Workspace.polygon(tri) and not c.workspace.is_rectangle
+    assert c.to_dict()["workspace"] == {"polygon": tri}
+    json.dumps(c.to_dict())  # JSON-ready
 
 
 @pytest.mark.parametrize("data, why", [
@@ -39,6 +52,10 @@ def test_config_file_nested_and_overrides(tmp_path):
     ({"speed_limit_mps": "fast"}, "expected a number"),
     ({"relative_dynamics_factor": 2.0}, "relative_dynamics_factor"),
     ({"default_speed_mps": 0.2}, "default_speed_mps above"),
+    ({"workspace": {"x": [0.1, -0.1]}}, "workspace: x: expected .* min < max"),
+    ({"workspace": {"z": [0, 1]}}, "workspace: .*keys"),
+    ({"workspace": {"polygon": [[0, 0], [0, 1], [1, 0]]}}, "workspace: .*counter-clockwise"),
+    ({"workspace": [0, 1]}, "workspace: .*must be an object"),
 ])
 def test_bad_config_is_refused(tmp_path, data, why):
     f = tmp_path / "f.json"

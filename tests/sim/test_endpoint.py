@@ -10,10 +10,11 @@ import time
 import cv2
 import numpy as np
 import pytest
+from unopush.endpoint import DEFAULT_WORKSPACE
 from unopush.protocol import CameraInfo, ComponentStatus, decode
 from unopush_sim import spec as specs
 
-from tests.sim.helpers import SimClient
+from tests.support.endpoint_client import EndpointTestClient
 from tests.support.processes import BIN
 
 pytestmark = pytest.mark.integration
@@ -25,7 +26,7 @@ PIX_ATOL = 1.0
 
 @pytest.fixture(scope="module")
 def client(sim_proc, mod_router, mod_keys):
-    c = SimClient(mod_router, mod_keys, client_id="tester")
+    c = EndpointTestClient(mod_router, mod_keys, client_id="tester")
     assert c.acquire().granted
     yield c
     c.close()
@@ -40,12 +41,15 @@ def _dist_to_polyline(p, pts):
     return best
 
 
-def test_status_detail(client, mod_keys):
+def test_status_describes_the_endpoint(client, mod_keys):
     st = decode(ComponentStatus, client.query(mod_keys.status("endpoint")))
-    d = st.detail
-    assert d["kind"] == "sim" and d["mode"] == "lockstep" and d["object"] == "X"
-    assert d["workspace"]["x"][0] < d["workspace"]["x"][1]
-    assert d["push_height_m"] > 0 and d["pusher_radius_m"] > 0 and d["speed_limit_mps"] == 0.1
+    info = st.endpoint
+    assert info.kind == "sim" and info.mode == "lockstep" and st.detail["object"] == "X"
+    assert info.workspace.to_workspace() == DEFAULT_WORKSPACE
+    assert (info.workspace.x, info.workspace.y) == ([-0.22, 0.18], [-0.30, 0.30])  # bounds for old readers
+    assert info.push_height_m > 0 and info.pusher_radius_m > 0 and info.speed_limit_mps == 0.1
+    assert info.tick_s == 0.05 and info.command_timeout_s == 30.0 and info.retract_m == 0.1  # as sim_proc starts it
+    assert not {"workspace", "kind", "mode"} & set(st.detail)  # typed now, not in the free-form detail
 
 
 def test_path_is_followed_within_1mm_at_speed(client):
@@ -115,7 +119,7 @@ def test_refusals_move_nothing(client, mod_router, mod_keys):
     st = client.wait_state(lambda s: s.refusals >= n0 + len(cases))
     assert st.status == "refused"
     assert np.linalg.norm(np.array(st.position) - before.position) < 1e-6
-    other = SimClient(mod_router, mod_keys, client_id="other")
+    other = EndpointTestClient(mod_router, mod_keys, client_id="other")
     try:
         rep = other.acquire()
         assert not rep.granted and rep.reason == "held by tester"
@@ -236,7 +240,7 @@ def test_invalid_spec_via_reset_and_cli(client, mod_router, mod_keys, tmp_path):
 
 def test_lost_token_stops_and_frees_the_lease(sim_proc, client, mod_router, mod_keys):
     client.release()
-    c2 = SimClient(mod_router, mod_keys, client_id="mortal")
+    c2 = EndpointTestClient(mod_router, mod_keys, client_id="mortal")
     assert c2.acquire().granted
     assert client.reset(object="X", pose=[0.1, 0.2, 0.0]).ok
     rep = c2.command("path", [[-0.2, -0.25], [0.15, -0.25]], speed=0.05)

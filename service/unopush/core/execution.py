@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -35,6 +36,7 @@ from unopush.core.controls import (
     table_to_body_point,
 )
 from unopush.core.se2 import relative_xyt, wrap_angle
+from unopush.core.workspace import EXECUTION_MARGIN_M, Workspace
 
 
 @dataclass(frozen=True)
@@ -60,10 +62,15 @@ class ExecutionConfig:
     done_tol_m: float = 0.0003  # push length tolerance
     arc_step_rad: float = 0.05  # spacing of the points of a reposition arc
     clearance_m: float = 0.03  # reposition radius = min(R, largest contact radius seen + this)
-    # the pusher's reachable rectangle in the table frame ((xmin, xmax), (ymin, ymax)), m; None: unbounded
-    workspace: tuple[tuple[float, float], tuple[float, float]] | None = None
-    workspace_margin_m: float = 0.003  # keep pusher targets this far inside the workspace
+    workspace: Workspace | None = None  # where the pusher can go (the endpoint's); None: unbounded
+    workspace_margin_m: float = EXECUTION_MARGIN_M  # keep pusher targets this far inside the workspace
     max_reposition_ticks: int = 200  # a reposition that never arrives ends the control as a miss
+
+    @cached_property
+    def allowed_workspace(self) -> Workspace | None:
+        """Where pusher targets may lie: the workspace inset by ``workspace_margin_m`` (None: anywhere).
+        Computed once per config: the executor asks it for every point of a reposition arc."""
+        return None if self.workspace is None else self.workspace.inset(self.workspace_margin_m)
 
 
 @dataclass
@@ -103,34 +110,23 @@ def _trim(start: np.ndarray, points: list[np.ndarray], length: float) -> np.ndar
 
 
 def _inside(cfg: ExecutionConfig, p: np.ndarray) -> bool:
-    if cfg.workspace is None:
-        return True
-    (x0, x1), (y0, y1), m = cfg.workspace[0], cfg.workspace[1], cfg.workspace_margin_m
-    return bool(x0 + m <= p[0] <= x1 - m and y0 + m <= p[1] <= y1 - m)
+    allowed = cfg.allowed_workspace
+    return True if allowed is None else allowed.contains(p[0], p[1])
 
 
 def _clamp(cfg: ExecutionConfig, p: np.ndarray) -> np.ndarray:
-    if cfg.workspace is None:
-        return p
-    (x0, x1), (y0, y1), m = cfg.workspace[0], cfg.workspace[1], cfg.workspace_margin_m
-    return np.array([min(max(p[0], x0 + m), x1 - m), min(max(p[1], y0 + m), y1 - m)])
+    allowed = cfg.allowed_workspace
+    return p if allowed is None else allowed.clamp(p)
 
 
 def _enter_workspace(cfg: ExecutionConfig, start: np.ndarray, direction: np.ndarray, max_s: float) -> np.ndarray:
     """The first point of the ray ``start + s * direction`` (0 <= s <= max_s) inside the workspace:
-    near its edges the approach begins further in along the push line instead of at an unreachable P."""
+    near its edges the approach begins further in along the push line instead of at an unreachable P.
+    ``start`` itself when it is inside, or when the ray never enters (left to the miss/timeout logic)."""
     if _inside(cfg, start):
         return start
-    (x0, x1), (y0, y1), m = cfg.workspace[0], cfg.workspace[1], cfg.workspace_margin_m
-    lo, hi = 0.0, max_s
-    for a, d, lo_b, hi_b in ((start[0], direction[0], x0 + m, x1 - m), (start[1], direction[1], y0 + m, y1 - m)):
-        if abs(d) < 1e-12:
-            if not lo_b <= a <= hi_b:
-                return start  # never enters: leave it to the miss/timeout logic
-            continue
-        s1, s2 = (lo_b - a) / d, (hi_b - a) / d
-        lo, hi = max(lo, min(s1, s2)), min(hi, max(s1, s2))
-    return start + direction * lo if lo <= hi else start
+    entry = cfg.allowed_workspace.ray_entry(start, direction, max_s)
+    return start if entry is None else entry
 
 
 class PushExecutor:

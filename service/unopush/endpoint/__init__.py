@@ -1,7 +1,9 @@
 """What every robot endpoint (PyBullet sim, Franka bridge) shares: the lease and command guard of the
-robot contract (``docs/protocol.md``, "Robot endpoint"), the workspace and the pure path follower."""
+robot contract (``docs/protocol.md``, "Robot endpoint"), the default workspace and the pure path follower.
+The workspace type itself is :class:`unopush.core.workspace.Workspace`."""
 
-from unopush.endpoint.guard import CommandGuard, GuardLimits, StateView, Workspace, seq_of
+from unopush.endpoint.guard import DEFAULT_WORKSPACE, CommandGuard, GuardLimits, StateView, outside_reason, seq_of
 from unopush.endpoint.motion import Motion, polyline_length
 
-__all__ = ["CommandGuard", "GuardLimits", "Motion", "StateView", "Workspace", "polyline_length", "seq_of"]
+__all__ = ["DEFAULT_WORKSPACE", "CommandGuard", "GuardLimits", "Motion", "StateView", "outside_reason",
+           "polyline_length", "seq_of"]

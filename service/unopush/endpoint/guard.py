@@ -13,7 +13,9 @@ Rules:
 - token DELETE of the holder: frees the lease and reports a lease loss.
 - ``check``: malformed → the decode error; not the holder → ``"not the holder"``; ``seq`` not
   increasing → ``"seq N not after M"``; a path needs ≥ 1 point, every point inside the workspace
-  (``"outside workspace on x|y"``), a positive speed not above the limit, a length under the limit.
+  (:class:`unopush.core.workspace.Workspace`, boundary included: ``"outside workspace on x|y"``, or
+  ``"outside workspace"`` within the bounds of a polygon), a positive speed not above the limit, a
+  length under the limit.
 """
 
 from __future__ import annotations
@@ -24,28 +26,28 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from unopush.core.workspace import Workspace
 from unopush.endpoint.motion import polyline_length
 from unopush.errors import ProtocolError
 from unopush.protocol import EeCommand, EeCommandReply, LeaseReply, LeaseRequest, decode
 
+# the default of both endpoints: the simulated Panda reaches all of it (``unopush bench reach``); a real
+# cell measures its own (docs/franka.md)
+DEFAULT_WORKSPACE = Workspace.rectangle((-0.22, 0.18), (-0.30, 0.30))
 
-@dataclass(frozen=True)
-class Workspace:
-    """Rectangle of allowed pusher positions in the table frame (m)."""
 
-    x: tuple[float, float] = (-0.22, 0.18)
-    y: tuple[float, float] = (-0.30, 0.30)
-
-    def contains(self, x: float, y: float) -> str | None:
-        """None if inside, else the refusal reason."""
-        if not self.x[0] <= x <= self.x[1]:
-            return "outside workspace on x"
-        if not self.y[0] <= y <= self.y[1]:
-            return "outside workspace on y"
-        return None
-
-    def to_dict(self) -> dict[str, list[float]]:
-        return {"x": list(self.x), "y": list(self.y)}
+def outside_reason(workspace: Workspace, x: float, y: float) -> str | None:
+    """None if (x, y) is inside the workspace (its boundary included), else the refusal reason: a
+    point beyond the bounds is ``outside workspace on x|y`` (x checked first; for a rectangle that is
+    every outside point), one within the bounds but outside a polygon ``outside workspace``."""
+    (x0, x1), (y0, y1) = workspace.bounds
+    if not x0 <= x <= x1:
+        return "outside workspace on x"
+    if not y0 <= y <= y1:
+        return "outside workspace on y"
+    if not workspace.is_rectangle and not workspace.contains(x, y):
+        return "outside workspace"
+    return None
 
 
 @dataclass(frozen=True)
@@ -211,7 +213,7 @@ class CommandGuard:
         if not cmd.points:
             return "path needs at least one point"
         for q in cmd.points:
-            why = lim.workspace.contains(q[0], q[1])
+            why = outside_reason(lim.workspace, q[0], q[1])
             if why:
                 return why
         if cmd.speed_mps > lim.speed_limit_mps:

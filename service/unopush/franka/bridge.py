@@ -37,7 +37,7 @@ from unopush.endpoint.guard import CommandGuard, GuardLimits
 from unopush.endpoint.motion import Motion
 from unopush.errors import EndpointError
 from unopush.franka.config import FrankaConfig
-from unopush.protocol import ComponentStatus, EeCommand, EeState, Keys
+from unopush.protocol import ComponentStatus, EeCommand, EeState, EndpointInfo, Keys, WorkspaceRegion
 from unopush.transport.session import ZenohConfig, open_session
 
 log = logging.getLogger("unopush.franka")
@@ -101,6 +101,7 @@ class FrankaBridge:
         self._status_bytes = b""
         self._franky: Any = None
         self.thread: threading.Thread | None = None
+        self._info = self.info()  # fixed by the configuration
 
     # -- lifecycle --------------------------------------------------------------------------------
 
@@ -395,14 +396,21 @@ class FrankaBridge:
                       holder=g.holder, refusals=g.refusals)
         self.pub_state.put(msg.to_bytes())
 
+    def info(self) -> EndpointInfo:
+        """What a client needs to know about this endpoint (``ComponentStatus.endpoint``)."""
+        c = self.cfg
+        return EndpointInfo(kind="franka", mode="realtime", workspace=WorkspaceRegion.from_workspace(c.workspace),
+                            push_height_m=c.push_height_m, pusher_radius_m=c.pusher_radius_m,
+                            speed_limit_mps=c.speed_limit_mps, max_path_length_m=c.max_path_length_m,
+                            retract_m=c.retract_m, command_timeout_s=c.command_timeout_s)
+
     def detail(self) -> dict[str, Any]:
+        """The bridge's own extras of its status: the robot link and the motion settings."""
         c = self.cfg
         tp = c.table_pose
-        return {"kind": "franka", "workspace": c.workspace.to_dict(), "push_height_m": c.push_height_m,
-                "pusher_radius_m": c.pusher_radius_m, "speed_limit_mps": c.speed_limit_mps, "mode": "realtime",
-                "host": c.host, "connected": self.connected, "fault": self.fault, "retract_m": c.retract_m,
-                "command_timeout_s": c.command_timeout_s, "state_hz": c.state_hz, "stream_hz": c.stream_hz,
-                "relative_dynamics_factor": c.relative_dynamics_factor, "default_speed_mps": c.default_speed_mps,
+        return {"host": c.host, "connected": self.connected, "fault": self.fault, "state_hz": c.state_hz,
+                "stream_hz": c.stream_hz, "relative_dynamics_factor": c.relative_dynamics_factor,
+                "default_speed_mps": c.default_speed_mps,
                 "table_pose": {"x": tp.x, "y": tp.y, "z": tp.z, "yaw": tp.yaw}}
 
     def _status(self) -> ComponentStatus:
@@ -411,7 +419,7 @@ class FrankaBridge:
                                uptime_s=time.monotonic() - self.started,
                                counters={**self.counters, **self.guard.counters()},
                                timing={k: v for k, v in self.timing.items() if math.isfinite(v)},
-                               detail=self.detail())
+                               detail=self.detail(), endpoint=self._info)
 
     def _heartbeat(self) -> None:
         self._status_bytes = self._status().to_bytes()

@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from unopush.endpoint.guard import Workspace
+from unopush.core.workspace import Workspace
+from unopush.endpoint.guard import DEFAULT_WORKSPACE
 from unopush.errors import ConfigError
 from unopush.protocol import DEFAULT_PREFIX
 from unopush.transport.session import DEFAULT_ENDPOINT
@@ -54,7 +55,7 @@ class FrankaConfig:
     push_height_m: float = 0.02               # pusher tip above the table surface while pushing
     retract_m: float = 0.10                   # "safe": lift by this much above the push height
     pusher_radius_m: float = 0.01             # reported to the service (geometry of the tool)
-    workspace: Workspace = field(default_factory=Workspace)  # table frame, m
+    workspace: Workspace = DEFAULT_WORKSPACE   # allowed tip positions, table frame, m
     speed_limit_mps: float = 0.10             # commands faster than this are refused
     default_speed_mps: float = 0.05           # the paper's pushing speed; used for "safe"
     max_path_length_m: float = 20.0
@@ -88,22 +89,35 @@ class FrankaConfig:
             raise ConfigError("default_speed_mps above speed_limit_mps")
         if self.retract_m < 0 or self.command_timeout_s < 0 or self.lead_m < 0:
             raise ConfigError("retract_m, command_timeout_s and lead_m must not be negative")
-        ws = self.workspace
-        if not (ws.x[0] < ws.x[1] and ws.y[0] < ws.y[1]):
-            raise ConfigError("workspace ranges must be [min, max] with min < max")
         if abs(np.linalg.norm(self.tool_quat_xyzw) - 1.0) > 1e-6:
             raise ConfigError("tool_quat_xyzw must be a unit quaternion")
         return self
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """The configuration as JSON-ready values, the workspace in its config-file shape."""
+        return {**asdict(self), "workspace": self.workspace.to_dict()}
+
+
+def workspace_option(value: Any, current: Workspace) -> Workspace:
+    """The ``workspace`` of a config file: ``{"x": [min, max], "y": [min, max]}`` (either key alone
+    keeps the other of a rectangular ``current``) or ``{"polygon": [[x, y], ...]}`` (counter-clockwise)."""
+    if isinstance(value, dict) and "polygon" not in value and current.is_rectangle:
+        value = {**current.to_dict(), **value}
+    try:
+        return Workspace.from_dict(value)
+    except ValueError as exc:
+        raise ConfigError(f"workspace: {exc}") from exc
 
 
 def load_config(path: str | Path | None = None, **overrides: Any) -> FrankaConfig:
-    """Defaults, then the JSON file (same field names, nested ``table_pose`` / ``workspace``), then
-    the non-None ``overrides`` (from the command line)."""
+    """Defaults, then the JSON file (same field names, nested ``table_pose``, ``workspace`` as in
+    :func:`workspace_option`), then the non-None ``overrides`` (from the command line)."""
     cfg = FrankaConfig()
     if path is not None:
-        cfg = merge(cfg, read_json(path))
+        data = read_json(path)
+        if isinstance(data, dict) and "workspace" in data:
+            data = dict(data)
+            cfg = replace(cfg, workspace=workspace_option(data.pop("workspace"), cfg.workspace))
+        cfg = merge(cfg, data)
     cfg = replace(cfg, **{k: v for k, v in overrides.items() if v is not None})
     return cfg.validate()

@@ -1,27 +1,36 @@
 """The service's side of the robot-endpoint contract: lease, end-effector commands, state.
 
 The same client talks to the PyBullet sim and to a real-robot bridge: both serve the keys of
-``unopush.protocol`` (``ee/cmd``, ``ee/state``, ``lease/*``).
+``unopush.protocol`` (``ee/cmd``, ``ee/state``, ``lease/*``) and describe themselves in the typed
+``EndpointInfo`` of their ``status/endpoint``.
 """
 
 from __future__ import annotations
 
 import itertools
+import logging
 import time
+from collections import Counter, deque
 from collections.abc import Sequence
 
+from unopush.core.workspace import Workspace
 from unopush.errors import EndpointError, ProtocolError
 from unopush.protocol import (
     ComponentStatus,
     EeCommand,
     EeCommandReply,
     EeState,
+    EndpointInfo,
     Keys,
     LeaseReply,
     LeaseRequest,
     decode,
 )
 from unopush.transport.aio import AsyncZenoh, Latest
+
+log = logging.getLogger("unopush.service.endpoint")
+# command round trips kept for the timing statistics: a 600 s goal at 20 Hz (the default longest goal)
+LATENCY_WINDOW = 12_000
 
 
 class EndpointClient:
@@ -34,27 +43,56 @@ class EndpointClient:
         self.state: Latest[EeState] = az.latest(keys.ee_state, lambda b: decode(EeState, b))
         self.status: Latest[ComponentStatus] = az.latest(keys.status("endpoint"),
                                                          lambda b: decode(ComponentStatus, b))
-        self.latencies_ms: list[float] = []
+        self._latencies_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
+        # failures of the best-effort calls (release, stop, retract) and of status replies, by call
+        self.errors: Counter[str] = Counter()
+        self._workspace_of: tuple[EndpointInfo | None, Workspace | None] = (None, None)
         # the lease is tied to this token: if this process dies the endpoint stops the robot
         az.token(keys.lease_token(client_id))
 
+    # -- what the endpoint published --------------------------------------------------------------
+
     @property
-    def workspace(self) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    def info(self) -> EndpointInfo | None:
+        """The endpoint's typed description from its latest status, None before one arrived."""
         status = self.status.value
-        if status is None or "workspace" not in status.detail:
-            return None
-        ws = status.detail["workspace"]
-        return (float(ws["x"][0]), float(ws["x"][1])), (float(ws["y"][0]), float(ws["y"][1]))
+        return None if status is None else status.endpoint
+
+    @property
+    def workspace(self) -> Workspace | None:
+        """The endpoint's workspace, None while unknown (converted once per published status)."""
+        info = self.info
+        seen, ws = self._workspace_of
+        if info is not seen:
+            ws = None if info is None else info.workspace.to_workspace()
+            self._workspace_of = (info, ws)
+        return ws
+
+    @property
+    def latencies_ms(self) -> list[float]:
+        """The recent command round trips (ms), oldest first, at most ``LATENCY_WINDOW`` (a copy)."""
+        return list(self._latencies_ms)
+
+    def recent_latencies(self, n: int) -> list[float]:
+        """The last ``n`` command round trips (ms), oldest first (fewer if fewer were measured)."""
+        if n <= 0:
+            return []
+        tail = list(itertools.islice(reversed(self._latencies_ms), n))
+        tail.reverse()
+        return tail
 
     async def refresh_status(self) -> ComponentStatus | None:
         for raw in await self.az.get(self.keys.status("endpoint"), timeout_s=1.0):
             try:
                 status = decode(ComponentStatus, raw)
-            except ProtocolError:
+            except ProtocolError as exc:
+                self._failed("status", exc)
                 continue
             self.status._set(status)
             return status
         return None
+
+    # -- lease and commands -----------------------------------------------------------------------
 
     async def acquire(self) -> None:
         req = LeaseRequest(client_id=self.client_id).to_bytes()
@@ -66,11 +104,12 @@ class EndpointClient:
             raise EndpointError(f"lease refused: {reply.reason or reply.holder}")
 
     async def release(self) -> None:
+        """Best effort: a failure is logged and counted (the endpoint frees the lease when the token goes)."""
         try:
             await self.az.get(self.keys.lease_release, LeaseRequest(client_id=self.client_id).to_bytes(),
                               timeout_s=1.0)
-        except Exception:
-            pass
+        except Exception as exc:  # noqa: BLE001 - best effort, counted
+            self._failed("release", exc)
 
     async def command(self, kind: str, points: Sequence[Sequence[float]] = (), speed_mps: float = 0.05,
                       tick: int | None = None) -> EeCommandReply:
@@ -79,7 +118,7 @@ class EndpointClient:
                         tick=tick, sent_wall_s=time.time())
         t0 = time.perf_counter()
         replies = await self.az.get(self.keys.ee_cmd, cmd.to_bytes(), timeout_s=self.command_timeout_s)
-        self.latencies_ms.append((time.perf_counter() - t0) * 1e3)
+        self._latencies_ms.append((time.perf_counter() - t0) * 1e3)
         if not replies:
             raise EndpointError(f"the endpoint did not answer command {cmd.seq} ({kind})")
         try:
@@ -91,20 +130,26 @@ class EndpointClient:
         return reply
 
     async def stop(self) -> None:
-        """Best effort: a stop must never raise while the service is already handling a fault."""
+        """Best effort: a stop must never raise while the service is already handling a fault; a
+        failure is logged and counted."""
         try:
             await self.command("stop", speed_mps=0.0)
-        except Exception:
-            pass
+        except Exception as exc:  # noqa: BLE001 - best effort, counted
+            self._failed("stop", exc)
 
     async def retract(self) -> int | None:
-        """Best effort: the seq of the accepted retract command, or None."""
+        """Best effort: the seq of the accepted retract command, or None (logged and counted)."""
         try:
             return (await self.command("safe", speed_mps=0.05)).seq
-        except Exception:
+        except Exception as exc:  # noqa: BLE001 - best effort, counted
+            self._failed("retract", exc)
             return None
 
     def finished(self, seq: int) -> bool:
         """Whether the endpoint reports command ``seq`` as no longer moving."""
         state = self.state.value
         return state is not None and state.command_seq == seq and state.status != "moving"
+
+    def _failed(self, call: str, exc: BaseException) -> None:
+        self.errors[call] += 1
+        log.warning("endpoint %s failed (%d so far): %s", call, self.errors[call], exc)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from unopush.core import trajectories
+from unopush.core.workspace import GOAL_MARGIN_M, Workspace
 from unopush.protocol import Goal
 
 
@@ -26,18 +27,23 @@ def build_reference(goal: Goal, object_pose_xyt: np.ndarray) -> trajectories.Ref
     return ref
 
 
-def outside_workspace(ref: trajectories.Reference,
-                      workspace: tuple[tuple[float, float], tuple[float, float]] | None,
-                      margin_m: float) -> str | None:
-    """A reason if any waypoint lies closer than ``margin_m`` to the workspace edge, else None."""
+def outside_workspace(ref: trajectories.Reference, workspace: Workspace | None,
+                      margin_m: float = GOAL_MARGIN_M) -> str | None:
+    """A reason if any waypoint lies closer than ``margin_m`` to the workspace edge (on it is fine),
+    else None; None too when no workspace is known."""
     if workspace is None:
         return None
-    (x0, x1), (y0, y1) = workspace
+    allowed = workspace.inset(margin_m)
     xy = np.asarray(ref.points)[:, :2]
-    for axis, (lo, hi) in ((0, (x0, x1)), (1, (y0, y1))):
+    for axis, (lo, hi) in enumerate(allowed.bounds):
         vals = xy[:, axis]
-        if vals.min() < lo + margin_m or vals.max() > hi - margin_m:
+        if vals.min() < lo or vals.max() > hi:
             name = "xy"[axis]
             return (f"reference leaves the workspace on {name}: spans [{vals.min():.3f}, {vals.max():.3f}] m, "
-                    f"allowed [{lo + margin_m:.3f}, {hi - margin_m:.3f}] m")
+                    f"allowed [{lo:.3f}, {hi:.3f}] m")
+    if not allowed.is_rectangle:
+        outside = ~allowed.contains_points(xy)
+        if outside.any():
+            x, y = xy[int(np.argmax(outside))]
+            return f"reference leaves the workspace: waypoint ({x:.3f}, {y:.3f}) m is outside the allowed polygon"
     return None

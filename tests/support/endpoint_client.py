@@ -1,5 +1,6 @@
-"""A small test client of the simulator endpoint: lease with a liveliness token, commands, an automatic
-ClockAck so lockstep runs as fast as the machine allows, and recorders of state / truth / frames."""
+"""A small test client of a robot endpoint (the sim or the Franka bridge: the same contract): lease with a
+liveliness token, commands, an automatic ClockAck so a lockstep sim runs as fast as the machine allows,
+and recorders of state / truth / frames."""
 
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ from unopush.transport.session import ZenohConfig, open_session
 REPLY_TIMEOUT_S = 10.0
 
 
-class SimClient:
+class EndpointTestClient:
     def __init__(self, endpoint: str, keys: Keys, client_id: str = "tester", auto_ack: bool = True):
         self.keys = keys
         self.client_id = client_id

@@ -1,0 +1,34 @@
+"""The goal check against the endpoint's workspace: the exact reason texts, the boundary allowed."""
+
+from __future__ import annotations
+
+import numpy as np
+from unopush.core import trajectories
+from unopush.core.workspace import Workspace
+from unopush.service.references import outside_workspace
+
+RECT = Workspace.rectangle((-0.22, 0.18), (-0.30, 0.30))
+
+
+def waypoints(*xy) -> trajectories.Reference:
+    return trajectories.Reference(np.array(xy, dtype=float), trajectories.SPACING_M)
+
+
+def test_a_reference_inside_or_on_the_edge_passes():
+    assert outside_workspace(waypoints((-0.22, 0.0), (0.18, 0.3)), RECT, margin_m=0.0) is None
+    assert outside_workspace(waypoints((5.0, 5.0), (6.0, 6.0)), None, margin_m=0.0) is None
+
+
+def test_the_reason_names_the_axis_the_span_and_the_allowed_interval():
+    ref = waypoints((-0.1, 0.0), (0.25, 0.1))
+    assert outside_workspace(ref, RECT, margin_m=0.0) == (
+        "reference leaves the workspace on x: spans [-0.100, 0.250] m, allowed [-0.220, 0.180] m")
+    assert outside_workspace(waypoints((0.0, -0.1), (0.0, 0.295)), RECT, margin_m=0.01) == (
+        "reference leaves the workspace on y: spans [-0.100, 0.295] m, allowed [-0.290, 0.290] m")
+
+
+def test_a_polygon_workspace_is_checked_beyond_its_bounds():
+    tri = Workspace.polygon([(0.0, 0.0), (0.2, 0.0), (0.0, 0.2)])
+    assert outside_workspace(waypoints((0.05, 0.05), (0.1, 0.1)), tri, margin_m=0.0) is None
+    assert outside_workspace(waypoints((0.05, 0.05), (0.15, 0.1)), tri, margin_m=0.0) == (
+        "reference leaves the workspace: waypoint (0.150, 0.100) m is outside the allowed polygon")
