@@ -36,7 +36,6 @@ def test_rectangle_views():
     ws = Workspace.rectangle(*SIM)
     assert ws.is_rectangle and ws.bounds == SIM and (ws.x, ws.y) == SIM
     assert ws.vertices == ((-0.22, -0.30), (0.18, -0.30), (0.18, 0.30), (-0.22, 0.30))
-    assert tuple(ws) == SIM  # the transitional unpacking of the old tuple
     assert Workspace.polygon([(0.18, 0.30), (-0.22, 0.30), (-0.22, -0.30), (0.18, -0.30)]).is_rectangle
 
 

@@ -66,9 +66,9 @@ async def test_latencies_are_bounded_and_the_recent_ones_come_in_order(client, f
     fake.replies["ee/cmd"] = EeCommandReply(seq=0, accepted=True).to_bytes()
     for _ in range(8):
         await small.command("stop", speed_mps=0.0)
-    assert len(small.latencies_ms) == 5 and all(v >= 0 for v in small.latencies_ms)
-    assert small.recent_latencies(3) == small.latencies_ms[-3:]
-    assert small.recent_latencies(50) == small.latencies_ms and small.recent_latencies(0) == []
+    assert len(small.recent_latencies(50)) == 5 and all(v >= 0 for v in small.recent_latencies(50))
+    assert small.recent_latencies(3) == list(small._latencies_ms)[-3:]
+    assert small.recent_latencies(50) == list(small._latencies_ms) and small.recent_latencies(0) == []
 
 
 async def test_best_effort_failures_are_counted_not_raised(client, fake):

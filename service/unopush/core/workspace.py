@@ -20,7 +20,7 @@ The three margins every caller uses are named here, so their difference is expli
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -151,14 +151,6 @@ class Workspace:
     def y(self) -> tuple[float, float]:
         """The interval the workspace spans on y (min, max)."""
         return self.bounds[1]
-
-    def __iter__(self) -> Iterator[tuple[float, float]]:
-        """Transitional: a rectangle unpacks as ``(x0, x1), (y0, y1) = workspace`` for callers written
-        against the old tuple (runner.py's ``clamp_to_workspace``); a polygon refuses, as its bounds
-        are not the workspace."""
-        if not self.is_rectangle:
-            raise TypeError("only a rectangular workspace unpacks as ((x0, x1), (y0, y1)); use .bounds")
-        return iter(self.bounds)
 
     # -- queries ----------------------------------------------------------------------------------
 

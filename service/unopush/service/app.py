@@ -199,10 +199,11 @@ class ControlService:
         runs = self.active()
         compute = [m for g in self.goals.values() for m in g.loop.compute_ms.recent]
         ages = [m for g in self.goals.values() for m in g.loop.pose_age_ms.recent]
-        latency = self.endpoint.latencies_ms[-200:]
+        latency = self.endpoint.recent_latencies(200)
         return ComponentStatus(
             component="service", state="running" if runs else "idle", version=__version__, pid=os.getpid(),
-            uptime_s=time.monotonic() - self.started, counters=dict(self.counters),
+            uptime_s=time.monotonic() - self.started,
+            counters={**self.counters, **{f"endpoint_{k}_errors": v for k, v in self.endpoint.errors.items()}},
             timing={"tick_compute_ms_p50": percentile(compute, 50), "tick_compute_ms_p99": percentile(compute, 99),
                     "pose_age_ms_p50": percentile(ages, 50), "command_ms_p50": percentile(latency, 50)},
             detail={"active_goal": runs[0].goal.goal_id if runs else None,

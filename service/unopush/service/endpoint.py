@@ -68,11 +68,6 @@ class EndpointClient:
             self._workspace_of = (info, ws)
         return ws
 
-    @property
-    def latencies_ms(self) -> list[float]:
-        """The recent command round trips (ms), oldest first, at most ``LATENCY_WINDOW`` (a copy)."""
-        return list(self._latencies_ms)
-
     def recent_latencies(self, n: int) -> list[float]:
         """The last ``n`` command round trips (ms), oldest first (fewer if fewer were measured)."""
         if n <= 0:

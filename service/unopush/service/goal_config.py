@@ -22,10 +22,9 @@ import numpy as np
 from unopush.core.controller_config import ControllerConfig
 from unopush.core.session import Explorer, Tracker
 from unopush.core.trajectories import Reference
+from unopush.core.workspace import Workspace
 from unopush.protocol import Goal
 from unopush.service.config import ServiceConfig
-
-Workspace = tuple[tuple[float, float], tuple[float, float]]
 
 
 @dataclass(frozen=True)

@@ -119,7 +119,7 @@ class GoalRun:
         return {
             "compute_ms_p50": loop.compute_ms.percentile(50), "compute_ms_p99": loop.compute_ms.percentile(99),
             "pose_age_ms_p50": loop.pose_age_ms.percentile(50),
-            "command_ms_p50": percentile(self.ctx.endpoint.latencies_ms[-max(loop.ticks, 1):], 50),
+            "command_ms_p50": percentile(self.ctx.endpoint.recent_latencies(max(loop.ticks, 1)), 50),
         }
 
     async def _publish(self, result: GoalResult) -> None:

@@ -16,6 +16,7 @@ import numpy as np
 
 from unopush.core.gp import PushModels
 from unopush.core.session import Explorer, TickInput, TickOutput, Tracker
+from unopush.core.workspace import clamp_to_workspace
 from unopush.errors import SafetyStop
 from unopush.protocol import EeState, GoalFeedback, ObjectPose
 from unopush.service.context import GoalContext
@@ -28,20 +29,6 @@ log = logging.getLogger(__name__)
 
 # how many consecutive lockstep ticks may come without a fresh pose before the goal aborts
 MAX_MISSED_POSES = 5
-# pusher targets are kept this far inside the endpoint's workspace (the endpoint refuses the rest)
-WORKSPACE_CLAMP_MARGIN_M = 0.002
-
-
-def clamp_to_workspace(path: np.ndarray, workspace) -> np.ndarray:
-    """Repositioning routes on the virtual circle may leave the workspace near its edges; clamp
-    them inside (the endpoint would refuse the whole command) rather than abort the goal."""
-    if workspace is None:
-        return path
-    (x0, x1), (y0, y1) = workspace
-    m = WORKSPACE_CLAMP_MARGIN_M
-    return np.clip(path, [x0 + m, y0 + m], [x1 - m, y1 - m])
-
-
 class TickLoop:
     def __init__(self, ctx: GoalContext, goal_id: str, record: RunRecord, kernel_precision: str,
                  stop_reason: Callable[[], str | None]):
