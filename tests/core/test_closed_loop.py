@@ -3,9 +3,9 @@ with the DEFAULT execution settings (see docs/algorithm.md, "Closed-loop study")
 
 import numpy as np
 import pytest
-from unopush.bench.study import explore, track
 from unopush.core.mpc import MPCConfig
 from unopush.core.synthetic import CYLINDER_X
+from unopush.core.synthetic_runs import explore, track
 
 #: Bound on the circle MAE of the default MPC on X with online update (m); measured 0.55-1.16 mm
 #: over seeds 0-2 (`unopush study synthetic --objects X --settings 2`).

@@ -3,9 +3,9 @@ MPC's costs and choices stay within the float32 error of the float64 ones."""
 
 import numpy as np
 import pytest
-from unopush.bench.mpc import synthetic_models
-from unopush.bench.precision import precision_pairs, regret_and_deviation
 from unopush.core.gp import FLOAT32_TOLERANCE, predict_columns
+from unopush.core.rollout_precision import precision_pairs, regret_and_deviation
+from unopush.core.synthetic_runs import synthetic_models
 from unopush.errors import ModelError
 
 

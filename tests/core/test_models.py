@@ -5,7 +5,9 @@ import json
 import numpy as np
 import pytest
 from unopush.core.gp import PushModels
-from unopush.core.mpc import MPCConfig, clamp_motions, mpc_control, naive_mpc_control
+from unopush.core.greedy import clamp_motions
+from unopush.core.mpc import MPCConfig
+from unopush.core.planner import SamplingPlanner
 from unopush.core.se2 import relative_xyt
 from unopush.core.synthetic import analytic_push_dataset
 from unopush.core.trajectories import circle
@@ -53,19 +55,17 @@ def test_forward_learns_and_inverse_roundtrip(models):
 def test_q0_equals_greedy(models):
     ref = circle(0.15).points
     pose = np.array([0.001, -0.001, 0.02])
-    res = mpc_control(pose, ref, 0, models, MPCConfig(samples=0), np.random.default_rng(0))
+    res = SamplingPlanner(ref, MPCConfig(samples=0)).plan(pose, 0, models, np.random.default_rng(0))
     g = relative_xyt(pose, ref[1])
     expected = models.inverse(clamp_motions(g[None], models, MPCConfig()))[0]
     assert np.array_equal(res.control, expected)
 
 
-def test_mpc_runs_and_naive_agrees_in_shape(models):
+def test_mpc_runs(models):
     ref = circle(0.15).points
-    cfg = MPCConfig(samples=10, horizon=5)
-    r = mpc_control([0, 0, 0], ref, 0, models, cfg, np.random.default_rng(0))
+    r = SamplingPlanner(ref, MPCConfig(samples=10, horizon=5)).plan([0, 0, 0], 0, models, np.random.default_rng(0))
     assert r.control.shape == (2,) and r.best_rollout.shape == (6, 3) and np.isfinite(r.cost)
-    n = naive_mpc_control([0, 0, 0], ref, 0, models, MPCConfig(samples=2, horizon=3), np.random.default_rng(0))
-    assert n.control.shape == (2,)
+    assert r.costs.shape == (10,) and r.cost == r.costs.min()
 
 
 def test_refit_and_copy(models):

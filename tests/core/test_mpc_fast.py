@@ -1,29 +1,25 @@
-"""The batched hot paths equal the straightforward computations they replaced.
+"""The batched hot paths equal the straightforward computations they replace.
 
 * ``gp.predict_columns`` (all output columns in one matmul / exp / batched matmul, scales folded)
   == the per-column kernel computation == scikit-learn ``predict`` (atol 1e-9).
-* ``mpc_control`` (float64 kernels) == ``reference_mpc_control`` below (the previous implementation, kept verbatim:
-  per-step (Q, 3) arrays, clipped windows, hypot distances) on seeded inputs and several configs;
-  with ``later_perturb_scale == 0`` ``mpc_control`` draws only the step-0 perturbations it uses.
+* ``SamplingPlanner.plan`` == ``tests.support.old_mpc.mpc_control`` (the single-function MPC it
+  replaced, kept verbatim as the one oracle) bit for bit: every output and the random stream, for
+  both rollout precisions, both model paths and the configuration switches, with one planner
+  reused across calls, refits and model paths.
 """
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
-from unopush.core.controls import control_distance
 from unopush.core.gp import PushModels, predict_columns
-from unopush.core.mpc import (
-    MPCConfig,
-    MPCResult,
-    RolloutModel,
-    _limit_change,
-    clamp_motions,
-    greedy_control,
-    mpc_control,
-    prepare_reference,
-)
-from unopush.core.se2 import nearest_waypoint, wrap_angle
+from unopush.core.mpc import MPCConfig
+from unopush.core.planner import SamplingPlanner
+from unopush.core.rollout_model import KernelRolloutModel, RolloutModel
 from unopush.core.synthetic import analytic_push_dataset
 from unopush.core.trajectories import circle
+
+from tests.support import old_mpc
 
 
 def make_dataset(n, seed):
@@ -93,131 +89,95 @@ CONFIGS = [
     {"samples": 30, "angle_weight": 0.05, "later_perturb_scale": 1.0, "target_heading": True, "cost": "paper"},
     {"samples": 30, "include_greedy": False, "clamp_desired": False, "lookahead": 1, "later_perturb_scale": 0.5},
     {"samples": 20, "max_change": 0.0, "include_previous": False, "rollout_window": 3, "window": 5},
+    {"samples": 25, "angle_weight": 0.05, "target_heading": True, "switch_cost_m": 0.0},
+    {"samples": 1, "horizon": 3, "cost": "paper"},
+    {"samples": 0},
+    {"horizon": 0},
 ]
+REF = circle(0.15, spacing=0.0024).points
 
 
-@pytest.mark.parametrize("kw", CONFIGS)
-def test_mpc_equals_reference(models, kw):
-    ref = circle(0.15, spacing=0.0024).points
-    prepared = prepare_reference(ref)
-    cfg = MPCConfig(**kw, kernel_precision="float64")  # the float32 path: test_float32_rollouts.py
-    generic = GenericModel(models)
-    assert isinstance(generic, RolloutModel)
-    for seed in range(6):
+def states(n: int):
+    """Seeded (pose, progress index, u_prev) near the circle; one start near its end, u_prev None
+    for every third."""
+    for seed in range(n):
         r0 = np.random.default_rng(100 + seed)
-        j = int(r0.integers(0, len(ref) - 1)) if seed else len(ref) - 3  # one start near the end
-        pose = np.array([*(ref[j, :2] + r0.normal(0, 0.003, 2)), r0.normal(0, 0.3)])
+        j = int(r0.integers(0, len(REF) - 1)) if seed else len(REF) - 3
+        pose = np.array([*(REF[j, :2] + r0.normal(0, 0.003, 2)), r0.normal(0, 0.3)])
         u_prev = None if seed % 3 == 0 else np.array([r0.uniform(-3, 3), r0.uniform(-0.2, 0.2)])
-        rng_a, rng_b = np.random.default_rng(seed), np.random.default_rng(seed)
-        a = reference_mpc_control(pose, ref, j, models, cfg, rng_a, prepared, u_prev)
-        b = mpc_control(pose, ref, j, models, cfg, rng_b, prepared if seed % 2 else None, u_prev)
-        assert np.allclose(b.control, a.control, atol=1e-12, rtol=0), (seed, a.control, b.control)
-        assert b.target_index == a.target_index
-        assert np.allclose(b.costs, a.costs, atol=1e-10, rtol=0)
-        assert np.allclose(b.best_rollout, a.best_rollout, atol=1e-10, rtol=0)
-        if cfg.later_perturb_scale == 0.0:
-            # only step 0's perturbations are drawn: the first Q*3 normals of the reference's
-            # (L, Q, 3) draw (so the results above match); the stream advances by exactly those
-            used = np.random.default_rng(seed)
-            used.standard_normal(size=(cfg.samples, 3))
-            assert rng_b.bit_generator.state == used.bit_generator.state
-        else:
-            assert rng_a.bit_generator.state == rng_b.bit_generator.state  # same random stream
-        c = mpc_control(pose, ref, j, generic, cfg, np.random.default_rng(seed), prepared, u_prev)
-        assert np.allclose(c.control, a.control, atol=1e-12, rtol=0)
-        assert np.allclose(c.costs, a.costs, atol=1e-10, rtol=0)
+        yield seed, pose, j, u_prev
 
 
-# --- the previous implementation, verbatim (reference for the test above) -----------------------
-def reference_mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, cfg: MPCConfig,
-                rng: np.random.Generator, prepared=None, u_prev=None) -> MPCResult:
-    """Alg. 4: choose the first control of the best of Q sampled rollouts of length L.
-
-    ``reference`` is ``(M, 3)`` waypoints (m, m, rad); ``progress_index`` the monotonic index of
-    the object's progress; ``prepared`` optional ``prepare_reference(reference)`` to skip that work;
-    ``u_prev`` the previously executed control (for ``switch_cost_m``), None if there is none.
-    """
-    ref = np.asarray(reference, dtype=float)
-    pose = np.asarray(pose_xyt, dtype=float)
-    M, Q, L = len(ref), int(cfg.samples), int(cfg.horizon)
-    if Q <= 0 or L <= 0:
-        u, j, target = greedy_control(pose, ref, progress_index, model, cfg)
-        return MPCResult(u, 0.0, pose[None].copy(), target)
-    rx, ry, rt, s = prepare_reference(ref) if prepared is None else prepared
-    start = int(min(max(progress_index, 0), M - 1))
-    j0 = nearest_waypoint(pose, ref, start, cfg.window, cfg.angle_weight)
-    aw = cfg.angle_weight
-    offs = np.arange(int(cfg.rollout_window))
-    # all perturbations at once: (L, Q, 3); rollout 0 unperturbed if include_greedy
-    xi = rng.normal(size=(L, Q, 3)) * np.array([cfg.perturb_xy_m, cfg.perturb_xy_m, cfg.perturb_theta_rad])
-    if cfg.include_greedy:
-        xi[:, 0] = 0.0
-    if cfg.later_perturb_scale != 1.0:
-        xi[1:] *= cfg.later_perturb_scale
-    cxi, sxi = np.cos(xi[..., 2]), np.sin(xi[..., 2])
-    theta0 = rt[j0] + float(wrap_angle(pose[2] - rt[j0]))  # heading on the reference's branch
-    x = np.full(Q, pose[0])
-    y = np.full(Q, pose[1])
-    t = np.full(Q, theta0)
-    idx = np.full(Q, j0)
-    traj = np.empty((L + 1, 3, Q))
-    traj[0] = (x, y, t)
-    cost = np.zeros(Q)
-    rows = np.arange(Q)
-    last = M - 1
-    G = np.empty((Q, 3))
-    u0 = None
-    keep_prev = bool(cfg.include_previous and u_prev is not None and Q > 1)
-    clip = bool(u_prev is not None and cfg.max_change > 0)
-    up = None if u_prev is None else np.asarray(u_prev, dtype=float)
-    for k in range(L + 1):
-        if k > 0:
-            # nearest waypoint in a short window ahead of each rollout's own index (monotonic)
-            cand = idx[:, None] + offs
-            np.minimum(cand, last, out=cand)
-            d = np.hypot(rx[cand] - x[:, None], ry[cand] - y[:, None])
-            if aw:
-                d += aw * np.abs(rt[cand] - t[:, None])
-            jj = d.argmin(axis=1)
-            idx = cand[rows, jj]
-            cost += d[rows, jj]  # min_j Delta(Y_j, X_k), k = 1..L
-            if k == L:
-                break
-        tg = np.minimum(idx + cfg.lookahead, last)
-        # desired body-frame motion g = X^-1 Y_{j*+1}, then g . g_xi
-        c, sn = np.cos(t), np.sin(t)
-        dx, dy = rx[tg] - x, ry[tg] - y
-        gx, gy, gt = c * dx + sn * dy, c * dy - sn * dx, rt[tg] - t
-        cg, sg = np.cos(gt), np.sin(gt)
-        xk, yk = xi[k, :, 0], xi[k, :, 1]
-        G[:, 0] = gx + cg * xk - sg * yk
-        G[:, 1] = gy + sg * xk + cg * yk
-        G[:, 2] = (gt if cfg.target_heading else 0.0) + xi[k, :, 2]
-        U = model.inverse(clamp_motions(G, model, cfg))
-        if k == 0:
-            if clip:
-                _limit_change(U[1:] if cfg.include_greedy else U, up, cfg.max_change)
-            if keep_prev:
-                U[1] = up
-            u0 = U
-        g = model.forward(U)
-        # X_{k+1} = X_k . Gamma(u)
-        x = x + c * g[:, 0] - sn * g[:, 1]
-        y = y + sn * g[:, 0] + c * g[:, 1]
-        t = t + g[:, 2]
-        traj[k + 1] = (x, y, t)
-    del cxi, sxi
-    if cfg.cost == "progress":
-        nominal = min(L * cfg.step_m, s[-1] - s[j0])
-        shortfall = np.maximum(nominal - (s[idx] - s[j0]), 0.0)
-        cost += cfg.progress_weight * shortfall
-    elif cfg.cost != "paper":
-        raise ValueError(f"unknown MPC cost {cfg.cost!r}")
-    if u_prev is not None and cfg.switch_cost_m:
-        cost += cfg.switch_cost_m * (control_distance(u0, np.asarray(u_prev, dtype=float)) >= cfg.sigma)
-    q = int(np.argmin(cost))
-    best = traj[:, :, q].copy()
-    best[:, 2] = wrap_angle(best[:, 2])
-    return MPCResult(u0[q].copy(), float(cost[q]), best, min(j0 + 1, last), cost)
+def assert_identical(new, old):
+    assert new.control.dtype == old.control.dtype and np.array_equal(new.control, old.control)
+    assert new.cost == old.cost and new.target_index == old.target_index
+    assert new.best_rollout.dtype == old.best_rollout.dtype and np.array_equal(new.best_rollout, old.best_rollout)
+    assert new.costs.dtype == old.costs.dtype and np.array_equal(new.costs, old.costs)
 
 
+def compare(planner, model, cfg, n_states: int = 6):
+    """``planner.plan`` against the oracle on ``n_states`` states (same rng seeds; the streams must
+    end in the same state)."""
+    prepared = old_mpc.prepare_reference(REF)
+    for seed, pose, j, u_prev in states(n_states):
+        rng_old, rng_new = np.random.default_rng(seed), np.random.default_rng(seed)
+        old = old_mpc.mpc_control(pose, REF, j, model, cfg, rng_old, prepared if seed % 2 else None, u_prev)
+        new = planner.plan(pose, j, model, rng_new, u_prev)
+        assert_identical(new, old)
+        assert rng_new.bit_generator.state == rng_old.bit_generator.state
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+@pytest.mark.parametrize("kw", CONFIGS)
+def test_planner_equals_oracle(models, kw, precision):
+    cfg = MPCConfig(**kw, kernel_precision=precision)
+    planner = SamplingPlanner(REF, cfg)
+    generic = GenericModel(models)
+    assert isinstance(generic, RolloutModel) and not isinstance(generic, KernelRolloutModel)
+    assert isinstance(models, KernelRolloutModel)
+    compare(planner, models, cfg)
+    compare(planner, generic, cfg)  # the same planner on the other model path
+    compare(planner, models, cfg)  # and back: buffers reused
+
+
+def test_planner_equals_oracle_across_refits(models):
+    """A refit makes new kernels of another size (N grows): the planner rebinds its buffers."""
+    m, cfg = models.copy(), MPCConfig(samples=40)
+    planner = SamplingPlanner(REF, cfg)
+    ds = m.dataset.copy()
+    for i in range(3):
+        compare(planner, m, cfg, n_states=3)
+        ds.add([0.3 + i, 0.05], [0.003, 0.001, 0.01])
+        m.refit(ds)
+
+
+def test_planner_equals_oracle_when_float32_falls_back(models):
+    """Ill-conditioned models fail the float32 check: the float64 kernels run (another batch)."""
+    m = models.copy()
+    h = m.hyperparameters()
+    for col in h["inverse"]:
+        col["noise"], col["length_scales"] = 1e-6, [10.0, 10.0, 10.0]
+    m._inv.set_hypers(h["inverse"])
+    m.refit(m.dataset)
+    assert m.rollout_kernels("float32").dtype == np.float64
+    compare(SamplingPlanner(REF, MPCConfig()), m, MPCConfig())
+
+
+def test_results_do_not_alias_the_reused_buffers(models):
+    planner = SamplingPlanner(REF, MPCConfig(samples=20))
+    first = planner.plan(REF[0], 0, models, np.random.default_rng(0))
+    kept = replace(first, control=first.control.copy(), best_rollout=first.best_rollout.copy(),
+                   costs=first.costs.copy())
+    planner.plan(REF[50] + 0.002, 50, models, np.random.default_rng(1), np.array([1.0, 0.1]))
+    assert_identical(first, kept)
+
+
+def test_later_perturb_scale_zero_draws_only_step_zero(models):
+    """With ``later_perturb_scale == 0`` only step 0's perturbations are drawn: the first Q*3 normals of
+    a full (L, Q, 3) draw, so the stream advances by exactly those."""
+    cfg = MPCConfig(samples=30)
+    rng = np.random.default_rng(5)
+    SamplingPlanner(REF, cfg).plan(REF[3], 3, models, rng)
+    used = np.random.default_rng(5)
+    used.standard_normal(size=(cfg.samples, 3))
+    assert rng.bit_generator.state == used.bit_generator.state

@@ -4,10 +4,10 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from unopush.bench.study import explore, track
 from unopush.core.mpc import MPCConfig
 from unopush.core.session import Tracker, TrackerConfig
 from unopush.core.synthetic import BOX_B, CYLINDER_X
+from unopush.core.synthetic_runs import explore, track
 from unopush.core.trajectories import circle
 
 

@@ -6,7 +6,7 @@ without. Means over seeds with a margin measured by `unopush study synthetic --o
 from __future__ import annotations
 
 import numpy as np
-from unopush.bench.study import run_study
+from unopush.core.synthetic_runs import run_study
 
 SEEDS = [0, 1]
 MARGIN_MM = 0.3       # #2 must beat #1 by at least this much (mean MAE)

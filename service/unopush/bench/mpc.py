@@ -1,4 +1,4 @@
-"""`unopush bench mpc [--json] [--quick]`: time mpc_control against the naive scikit-learn loop.
+"""`unopush bench mpc [--json] [--quick]`: time the sampling planner against the naive scikit-learn loop.
 
 Grid Q in {0, 10, 50, 200}, L in {5, 20}, N in {10, 50}, M ~ 400 waypoints (0.15 m circle at
 2.4 mm). The last stdout line is one JSON object ``{"bench": "mpc", "rows": [...]}``. ``p50_ms`` /
@@ -16,16 +16,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from unopush.core.gp import PushModels
-from unopush.core.mpc import MPCConfig, mpc_control, naive_mpc_control, prepare_reference
-from unopush.core.synthetic import analytic_push_dataset
+from unopush.bench.naive_mpc import naive_mpc_control
+from unopush.core.mpc import MPCConfig
+from unopush.core.mpc_reference import PreparedReference
+from unopush.core.planner import SamplingPlanner
+from unopush.core.synthetic_runs import synthetic_models
 from unopush.core.trajectories import circle
-
-
-def synthetic_models(n: int, seed: int = 0) -> PushModels:
-    """Models fitted on n samples of ``analytic_push_dataset`` (bench input only)."""
-    rng = np.random.default_rng(seed)
-    return PushModels().fit(analytic_push_dataset(n, rng), rng=rng)
 
 
 def _times(fns, reps: int, block: int = 10) -> list[np.ndarray]:
@@ -48,7 +44,7 @@ def _pct(a: np.ndarray, q: float, digits: int = 3) -> float:
 def main(argv: list[str]) -> int:
     quick = "--quick" in argv
     ref = circle(0.15, spacing=0.0024).points
-    prepared = prepare_reference(ref)
+    prepared = PreparedReference(ref)
     rows = []
     for N in (10, 50):
         models = synthetic_models(N)
@@ -56,14 +52,12 @@ def main(argv: list[str]) -> int:
         for L in (5, 20):
             for Q in (0, 10, 50, 200):
                 cfg = MPCConfig(samples=Q, horizon=L)  # the default rollout precision (float32, checked)
-                cfg64 = replace(cfg, kernel_precision="float64")
-                rng, rng64 = np.random.default_rng(0), np.random.default_rng(0)
-                fast, fast64 = _times([lambda: mpc_control([0, 0, 0], ref, 0, models, cfg, rng, prepared),  # noqa: B023
-                                       lambda: mpc_control([0, 0, 0], ref, 0, models, cfg64, rng64, prepared)],  # noqa: B023
+                fast, fast64 = _times([_planner_call(prepared, models, cfg),
+                                       _planner_call(prepared, models, replace(cfg, kernel_precision="float64"))],
                                       20 if quick else 200)
-                naive_reps = 1 if Q * L >= 1000 else 3
+                rng = np.random.default_rng(0)
                 (naive,) = _times([lambda: naive_mpc_control([0, 0, 0], ref, 0, models, cfg, rng)],  # noqa: B023
-                                  naive_reps)
+                                  1 if Q * L >= 1000 else 3)
                 rows.append({"Q": Q, "L": L, "N": N, "M": len(ref), "p50_ms": _pct(fast, 50), "p99_ms": _pct(fast, 99),
                              "naive_p50_ms": _pct(naive, 50, 2), "precision": str(kern.dtype),
                              "float32_error_ratio": round(kern.error_ratio, 4),
@@ -72,3 +66,9 @@ def main(argv: list[str]) -> int:
                     print(rows[-1], file=sys.stderr)
     print(json.dumps({"bench": "mpc", "rows": rows}))
     return 0
+
+
+def _planner_call(prepared: PreparedReference, models, cfg: MPCConfig):
+    """One MPC call at the reference's start, as the loop makes it (one planner, its own seeded rng)."""
+    planner, rng = SamplingPlanner(prepared, cfg), np.random.default_rng(0)
+    return lambda: planner.plan([0, 0, 0], 0, models, rng)

@@ -20,31 +20,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from unopush.bench.mpc import synthetic_models
-from unopush.core.mpc import MPCConfig, MPCResult, mpc_control, prepare_reference
-from unopush.core.trajectories import circle
-
-
-def precision_pairs(models, cost: str, states: int = 40) -> list[tuple[MPCResult, MPCResult]]:
-    """(float64, float32) MPC results on ``states`` seeded states near a 0.15 m circle, Q = 200."""
-    ref = circle(0.15, spacing=0.0024).points
-    prepared = prepare_reference(ref)
-    out = []
-    for seed in range(states):
-        r0 = np.random.default_rng(1000 + seed)
-        j = int(r0.integers(0, len(ref) - 1))
-        pose = np.array([*(ref[j, :2] + r0.normal(0, 0.003, 2)), r0.normal(0, 0.3)])
-        u_prev = np.array([r0.uniform(-3, 3), r0.uniform(-0.2, 0.2)])
-        out.append(tuple(mpc_control(pose, ref, j, models, MPCConfig(samples=200, cost=cost, kernel_precision=p),
-                                     np.random.default_rng(seed), prepared, u_prev) for p in ("float64", "float32")))
-    return out
-
-
-def regret_and_deviation(pairs) -> tuple[list[float], list[float]]:
-    """Per pair: float64's cost of float32's choice minus float64's best (m); median |cost difference| (m)."""
-    regrets = [float(a.costs[int(np.argmin(b.costs))] - a.costs.min()) for a, b in pairs]
-    deviations = [float(np.median(np.abs(a.costs - b.costs))) for a, b in pairs]
-    return regrets, deviations
+from unopush.core.mpc import MPCConfig
+from unopush.core.rollout_precision import precision_pairs, regret_and_deviation
+from unopush.core.synthetic_runs import synthetic_models
 
 
 def _fits() -> list[dict]:
@@ -79,9 +57,9 @@ def _stored(store: str) -> list[dict]:
 
 
 def _closed_loop() -> list[dict]:
-    from unopush.bench.study import explore, track
     from unopush.core.session import TrackerConfig
     from unopush.core.synthetic import BOX_B, CYLINDER_X
+    from unopush.core.synthetic_runs import explore, track
 
     paper_like = replace(TrackerConfig(), recovery_controls=0, update_epsilon=None, forget_after=0)
     rows = []

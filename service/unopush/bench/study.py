@@ -13,7 +13,8 @@ the default execution and MPC settings (only Q and L changed). The paper's setti
 the failure reason, MAE / max error (mm) of the whole path against the reference, ticks and pushes.
 ``--Q`` and ``--L`` accept comma lists. The last stdout line is one JSON object
 ``{"study": "synthetic", "runs": [...], "summary": {...}}`` whose summary holds, per (object,
-setting, Q, L), the completion rate and the medians of MAE, ticks and pushes.
+setting, Q, L), the completion rate and the medians of MAE, ticks and pushes. The runs themselves
+are ``unopush.core.synthetic_runs`` (pure and seeded; this module parses the command line).
 """
 
 from __future__ import annotations
@@ -23,65 +24,8 @@ import sys
 import time
 from dataclasses import replace
 
-import numpy as np
-
-from unopush.core.execution import ExecutionConfig
-from unopush.core.gp import PushModels
-from unopush.core.mpc import MPCConfig
-from unopush.core.session import Explorer, TickInput, Tracker, TrackerConfig
-from unopush.core.synthetic import BOX_B, CYLINDER_X, SyntheticObject, SyntheticPushWorld
-from unopush.core.trajectories import anchor_at, circle, tracking_errors
-
-#: A and D are synthetic stand-ins of the sim's bowl (r = 0.08 m on a foot ring of radius 0.045 m) and
-#: sugar box lying flat (0.175 x 0.089 m); quasi-static, so only their geometry and limit surface
-OBJECTS: dict[str, SyntheticObject] = {
-    "X": CYLINDER_X, "B": BOX_B,
-    "A": SyntheticObject("disc", (0.08, 0.08), (0.0, 0.0), 0.045, "A"),
-    "D": SyntheticObject("box", (0.0875, 0.0445), (0.0, 0.0), 0.042, "D"),
-}
-#: setting -> (learn on the target?, online update?)
-SETTINGS: dict[int, tuple[bool, bool]] = {1: (False, False), 2: (False, True), 3: (True, False), 4: (True, True)}
-TICK_S = 0.05
-
-
-def explore(obj: SyntheticObject, n: int, seed: int, exec_cfg: ExecutionConfig | None = None) -> PushModels:
-    """Alg. 2 on the synthetic world: ``n`` random pushes, then fit both GPs."""
-    rng = np.random.default_rng(seed)
-    world = SyntheticPushWorld(obj, rng=np.random.default_rng(seed + 100))
-    ex = Explorer(n, exec_cfg, rng)
-    pose, pusher = world.pose, world.pusher
-    for _ in range(20000):
-        out = ex.tick(TickInput(pose, pusher))
-        if out.done or out.phase == "failed":
-            break
-        pose, pusher = world.step(out.path, out.speed_mps, TICK_S)
-    if not out.done:
-        raise RuntimeError(f"exploration on {obj.name} failed: {out.failure}")
-    return PushModels(metadata={"object": obj.name}).fit(ex.dataset, rng=rng)
-
-
-def track(models: PushModels, obj: SyntheticObject, online: bool, seed: int, mpc: MPCConfig,
-          exec_cfg: ExecutionConfig | None = None, max_ticks: int = 6000, radius: float = 0.15,
-          tracker_cfg: TrackerConfig | None = None) -> dict:
-    """Track the circle with a copy of ``models``; returns the run's record (errors in mm)."""
-    world = SyntheticPushWorld(obj, rng=np.random.default_rng(seed + 200))
-    ref = anchor_at(circle(radius), world.pose)
-    tr = Tracker(models.copy(), ref, mpc, exec_cfg, online, np.random.default_rng(seed),
-                 cfg=replace(tracker_cfg or TrackerConfig(), max_ticks=max_ticks))
-    pose, pusher = world.pose, world.pusher
-    t0 = time.perf_counter()
-    while True:
-        out = tr.tick(TickInput(pose, pusher))
-        if out.phase in ("done", "failed"):
-            break
-        pose, pusher = world.step(out.path, out.speed_mps, TICK_S)
-    mae, mx = tracking_errors(np.array(tr.path)[:, :2], ref)
-    touched = [o for o in tr.outcomes if o.touched]
-    return {"completed": out.phase == "done", "failure": out.failure, "mae_mm": round(mae * 1e3, 3),
-            "max_mm": round(mx * 1e3, 3), "ticks": tr.ticks, "pushes": tr.pushes_done,
-            "smoothed": sum(o.smoothed for o in touched), "misses": len(tr.outcomes) - len(touched),
-            "recoveries": tr.recoveries,
-            "progress": round(out.progress, 3), "wall_s": round(time.perf_counter() - t0, 2)}
+from unopush.core.session import TrackerConfig
+from unopush.core.synthetic_runs import OBJECTS, SETTINGS, run_study
 
 
 def _ints(s: str) -> list[int]:
@@ -92,42 +36,15 @@ def _arg(argv: list[str], name: str, default: str) -> str:
     return argv[argv.index(name) + 1] if name in argv and argv.index(name) + 1 < len(argv) else default
 
 
-def run_study(objects: list[str], settings: list[int], Qs: list[int], Ls: list[int], seeds: list[int],
-              n: int = 10, max_ticks: int = 6000, mpc: MPCConfig | None = None,
-              exec_cfg: ExecutionConfig | None = None, log=None, tracker_cfg: TrackerConfig | None = None) -> dict:
-    base = mpc or MPCConfig()
-    runs = []
-    learned: dict[tuple[str, int], PushModels] = {}
-    for seed in seeds:
-        for name in objects:
-            obj = OBJECTS[name]
-            for st in settings:
-                on_target, online = SETTINGS[st]
-                learn_obj = obj if on_target else CYLINDER_X
-                key = (learn_obj.name, seed)
-                if key not in learned:
-                    learned[key] = explore(learn_obj, n, seed, exec_cfg)
-                for Q in Qs:
-                    for L in Ls:
-                        rec = track(learned[key], obj, online, seed, replace(base, samples=Q, horizon=L),
-                                    exec_cfg, max_ticks, tracker_cfg=tracker_cfg)
-                        rec = {"object": name, "setting": st, "Q": Q, "L": L, "seed": seed, **rec}
-                        runs.append(rec)
-                        if log is not None:
-                            log(rec)
-    summary = {}
-    for rec in runs:
-        key = f"{rec['object']}#{rec['setting']}/Q{rec['Q']}/L{rec['L']}"
-        summary.setdefault(key, []).append(rec)
-    out = {}
-    for key, recs in summary.items():
-        out[key] = {"runs": len(recs), "completed": sum(r["completed"] for r in recs),
-                    "mae_mm_median": round(float(np.median([r["mae_mm"] for r in recs])), 3),
-                    "mae_mm_mean": round(float(np.mean([r["mae_mm"] for r in recs])), 3),
-                    "max_mm_median": round(float(np.median([r["max_mm"] for r in recs])), 3),
-                    "ticks_median": int(np.median([r["ticks"] for r in recs])),
-                    "pushes_median": int(np.median([r["pushes"] for r in recs]))}
-    return {"study": "synthetic", "runs": runs, "summary": out}
+def _tracker_cfg(argv: list[str]) -> TrackerConfig:
+    """The Tracker's deviations as switched on the command line (the defaults where absent)."""
+    d = TrackerConfig()
+    return replace(d, update_epsilon=float(_arg(argv, "--epsilon", "nan")) if "--epsilon" in argv else d.update_epsilon,
+                   forget_after=int(_arg(argv, "--forget-after", str(d.forget_after))),
+                   forget_radius=float(_arg(argv, "--forget-radius", str(d.forget_radius))),
+                   far_lookahead=int(_arg(argv, "--far-lookahead", str(d.far_lookahead))),
+                   far_error_m=float(_arg(argv, "--far-error", str(d.far_error_m))),
+                   recovery_controls=int(_arg(argv, "--recovery", str(d.recovery_controls))))
 
 
 def main(argv: list[str]) -> int:
@@ -158,20 +75,8 @@ def main(argv: list[str]) -> int:
 
     res = run_study(objects, settings, _ints(_arg(argv, "--Q", "50")), _ints(_arg(argv, "--L", "20")),
                     _ints(_arg(argv, "--seeds", "0,1,2")), int(_arg(argv, "--N", "10")),
-                    int(_arg(argv, "--max-ticks", "6000")), log=log,
-                    tracker_cfg=replace(TrackerConfig(),
-                                        update_epsilon=float(_arg(argv, "--epsilon", "nan"))
-                                        if "--epsilon" in argv else TrackerConfig().update_epsilon,
-                                        forget_after=int(_arg(argv, "--forget-after",
-                                                              str(TrackerConfig().forget_after))),
-                                        forget_radius=float(_arg(argv, "--forget-radius",
-                                                                 str(TrackerConfig().forget_radius))),
-                                        far_lookahead=int(_arg(argv, "--far-lookahead",
-                                                               str(TrackerConfig().far_lookahead))),
-                                        far_error_m=float(_arg(argv, "--far-error",
-                                                               str(TrackerConfig().far_error_m))),
-                                        recovery_controls=int(_arg(argv, "--recovery",
-                                                                   str(TrackerConfig().recovery_controls)))))
+                    int(_arg(argv, "--max-ticks", "6000")), log=log, tracker_cfg=_tracker_cfg(argv),
+                    clock=time.perf_counter)
     print(json.dumps(res))
     return 0
 

@@ -15,10 +15,10 @@ import time
 
 import numpy as np
 
-from unopush.bench.mpc import synthetic_models
 from unopush.core.mpc import MPCConfig
 from unopush.core.session import TickInput, Tracker
 from unopush.core.synthetic import CYLINDER_X, SyntheticPushWorld
+from unopush.core.synthetic_runs import synthetic_models
 from unopush.core.trajectories import anchor_at, circle
 
 

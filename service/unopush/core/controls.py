@@ -9,8 +9,6 @@ push line through P (the other sign does not; see tests).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from unopush.core.se2 import wrap_angle
@@ -18,13 +16,6 @@ from unopush.core.se2 import wrap_angle
 #: Default virtual circle radius (m). The paper's objects are at most about 0.1 m from centre to
 #: corner; 0.12 m leaves room for a pusher of a few millimetres outside the largest of them.
 VIRTUAL_RADIUS_M = 0.12
-
-
-@dataclass(frozen=True)
-class PushGeometry:
-    """Geometry of the control parameterisation. ``radius_m``: virtual circle radius R (m)."""
-
-    radius_m: float = VIRTUAL_RADIUS_M
 
 
 def control_distance(u_a, u_b) -> np.ndarray:

@@ -244,8 +244,9 @@ FLOAT32_TOLERANCE = {"forward": np.array([1e-5, 1e-5, 1e-4]), "inverse": np.arra
 class PushModels:
     """Gamma and Gamma^-1 learned from one ``PushDataset`` (domain and codomain swapped).
 
-    Satisfies ``unopush.core.mpc.RolloutModel``: ``forward(U (n,2)) -> G (n,3)`` and
-    ``inverse(G (n,3)) -> U (n,2)``, both batched; units rad / (m, m, rad).
+    Satisfies ``unopush.core.rollout_model.RolloutModel``: ``forward(U (n,2)) -> G (n,3)`` and
+    ``inverse(G (n,3)) -> U (n,2)``, both batched; units rad / (m, m, rad); and
+    ``KernelRolloutModel``: ``rollout_kernels(precision)``, the planner's faster path.
     """
 
     def __init__(self, config: ModelConfig | None = None, metadata: dict | None = None):
@@ -388,13 +389,6 @@ class PushModels:
         self._check()
         XaT = self._control_rows(np.asarray(U, dtype=float))
         return predict_columns(*self._kernels.forward, XaT)[:, 0].T.copy()
-
-    def forward_std(self, U) -> np.ndarray:
-        """Posterior std of Gamma ``(n, 3)`` (m, m, rad)."""
-        self._check()
-        c = self.config
-        Y = self._fwd.predict_std(self.control_features(U))
-        return Y * np.array([1.0 / c.translation_scale, 1.0 / c.translation_scale, 1.0 / c.rotation_scale])
 
     def inverse(self, G) -> np.ndarray:
         """Gamma^-1: body-frame motions ``(n, 3)`` -> controls ``(n, 2)``; alpha via atan2, beta clipped."""

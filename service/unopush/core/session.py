@@ -11,7 +11,9 @@ import numpy as np
 
 from unopush.core.dataset import PushDataset
 from unopush.core.execution import ExecStep, ExecutionConfig, PushExecutor, PushOutcome
-from unopush.core.mpc import MPCConfig, mpc_control, prepare_reference
+from unopush.core.mpc import MPCConfig
+from unopush.core.mpc_reference import PreparedReference
+from unopush.core.planner import SamplingPlanner
 from unopush.core.se2 import nearest_waypoint
 from unopush.core.trajectories import Reference, point_to_polyline
 
@@ -144,14 +146,16 @@ class Tracker:
         self.models = models
         self.reference = reference if isinstance(reference, Reference) else Reference(np.asarray(reference, float))
         self.ref = self.reference.points
-        self._prepared = prepare_reference(self.ref)
         self.mpc_cfg = mpc_cfg or MPCConfig()
         self.exec = PushExecutor(exec_cfg)
         self.online_update = online_update
         self.rng = rng if rng is not None else np.random.default_rng()
         self.dataset = dataset if dataset is not None else models.dataset.copy()
         self.cfg = cfg or TrackerConfig()
-        self._far_cfg = replace(self.mpc_cfg, lookahead=max(int(self.cfg.far_lookahead), 0))
+        prepared = PreparedReference(self.ref)
+        self._planner = SamplingPlanner(prepared, self.mpc_cfg)
+        far_cfg = replace(self.mpc_cfg, lookahead=max(int(self.cfg.far_lookahead), 0))
+        self._far_planner = SamplingPlanner(prepared, far_cfg)  # planners keep their buffers across ticks
         if self.cfg.update_epsilon is not None:
             self.dataset.epsilon = float(self.cfg.update_epsilon)
         self.dataset.mark_transferred()
@@ -212,11 +216,10 @@ class Tracker:
             if self._relax > 0:
                 self._relax -= 1
                 u_prev = None
-            mcfg = self.mpc_cfg
+            planner = self._planner
             if c.far_lookahead > 0 and self.error_m > c.far_error_m:
-                mcfg = self._far_cfg
-            self.mpc_result = mpc_control(pose, self.ref, self.progress_index, self.models, mcfg,
-                                          self.rng, self._prepared, u_prev)
+                planner = self._far_planner
+            self.mpc_result = planner.plan(pose, self.progress_index, self.models, self.rng, u_prev)
             self.exec.start(self.mpc_result.control, pose, inp.pusher_xy, u_prev)
             step = self.exec.tick(pose, inp.pusher_xy)
         return self._out(step.path, step.speed_mps)

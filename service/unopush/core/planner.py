@@ -1,0 +1,166 @@
+"""Sampling MPC over learned push models (paper Alg. 4), vectorised over the Q rollouts.
+
+``SamplingPlanner(reference, cfg).plan(pose, progress_index, model, rng, u_prev)`` chooses the first
+control of the best of Q sampled rollouts of length L. Per horizon step all Q rollouts are advanced
+together (one Gamma^-1 and one Gamma evaluation for the whole batch; ``unopush.core.rollouts``).
+Nearest waypoints are searched in a window ahead of each rollout's own (monotonic) index, because
+the reference may be closed (a circle). Q = 0 (or L = 0) is the paper's greedy control
+(``unopush.core.greedy``). Costs: see ``unopush.core.mpc``.
+
+A planner belongs to one reference and one ``MPCConfig``: its window tables and rollout buffers are
+made on the first call per dtype and model path and reused by every later call (the ``Tracker``
+keeps one planner per configuration for a whole goal).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from unopush.core.controls import control_distance
+from unopush.core.greedy import greedy_control
+from unopush.core.mpc import MPCConfig, MPCResult
+from unopush.core.mpc_reference import PreparedReference
+from unopush.core.rollout_model import rollout_kernels_of
+from unopush.core.rollouts import KernelRollouts, ModelRollouts, RolloutBatch
+from unopush.core.se2 import nearest_waypoint, wrap_angle
+
+
+def limit_change(U: np.ndarray, u_prev: np.ndarray, rho: float) -> None:
+    """Move rows of ``U`` (n, 2) farther than ``rho`` (rad) from ``u_prev`` (2,) (alpha wrapped) onto
+    that distance, in place (so their execution can be smoothened)."""
+    da = wrap_angle(U[:, 0] - u_prev[0])
+    db = U[:, 1] - u_prev[1]
+    n = np.hypot(da, db)
+    f = np.minimum(1.0, rho / np.maximum(n, 1e-12))
+    U[:, 0] = u_prev[0] + da * f
+    U[:, 1] = u_prev[1] + db * f
+
+
+class SamplingPlanner:
+    """Alg. 4 on one reference with one configuration (see the module docstring).
+
+    ``reference``: ``(M, 3)`` waypoints (m, m, rad) or a ``PreparedReference`` (shared between
+    planners of the same reference, e.g. the ``Tracker``'s two look-aheads). One call at a time:
+    calls share the buffers (the ``MPCResult`` owns its arrays, so results stay valid).
+    """
+
+    def __init__(self, reference, cfg: MPCConfig):
+        self.reference = reference if isinstance(reference, PreparedReference) else PreparedReference(reference)
+        self.cfg = cfg
+        self.samples, self.horizon = int(cfg.samples), int(cfg.horizon)
+        self.window_width, self.lookahead = max(int(cfg.rollout_window), 1), max(int(cfg.lookahead), 0)
+        # With later_perturb_scale == 0 only step 0's perturbations are drawn: they are the first
+        # Q*3 values of the full (L, Q, 3) draw, so the results are the same; the stream just
+        # advances by Q*3 instead of L*Q*3 normals.
+        self.perturbed_steps = 1 if cfg.later_perturb_scale == 0.0 else self.horizon
+        self._perturb_std = np.array([cfg.perturb_xy_m, cfg.perturb_xy_m, cfg.perturb_theta_rad])
+        self._batches: dict[tuple[type, np.dtype], RolloutBatch] = {}
+
+    # -- phases --------------------------------------------------------------------------------
+    def search_start(self, pose: np.ndarray, progress_index: int) -> int:
+        """j*: the waypoint nearest ``pose`` (3,) within ``cfg.window`` from ``progress_index`` (clipped)."""
+        M, cfg = len(self.reference), self.cfg
+        start = int(min(max(progress_index, 0), M - 1))
+        return nearest_waypoint(pose, self.reference.points, start, cfg.window, cfg.angle_weight)
+
+    def draw_perturbations(self, batch: RolloutBatch, rng: np.random.Generator) -> None:
+        """g_xi ``(n_pert, Q, 3)`` (m, m, rad) into ``batch.xi_draw``: rollout 0 unperturbed with
+        ``include_greedy``, steps >= 1 scaled by ``later_perturb_scale`` (``standard_normal`` ==
+        ``normal(0, 1)`` bit for bit)."""
+        cfg, xi = self.cfg, batch.xi_draw
+        rng.standard_normal(out=xi)
+        xi *= self._perturb_std
+        if cfg.include_greedy:
+            xi[:, 0] = 0.0
+        later = cfg.later_perturb_scale
+        if later != 1.0 and self.perturbed_steps > 1:
+            xi[1:] *= later
+
+    def first_controls(self, a: np.ndarray, b: np.ndarray, u_prev: np.ndarray | None) -> np.ndarray:
+        """Step 0's controls ``(Q, 2)`` from Gamma^-1's ``(a, b)``: perturbed ones limited to
+        ``max_change`` from ``u_prev``, rollout 1 set to ``u_prev`` with ``include_previous``."""
+        cfg = self.cfg
+        U = np.stack([a, b], 1)
+        if u_prev is not None and cfg.max_change > 0:
+            limit_change(U[1:] if cfg.include_greedy else U, u_prev, cfg.max_change)
+        if cfg.include_previous and u_prev is not None and self.samples > 1:
+            U[1] = u_prev
+        return U
+
+    def score(self, batch: RolloutBatch, j0: int, u0: np.ndarray, u_prev: np.ndarray | None) -> np.ndarray:
+        """Rollout costs ``(Q,)`` (m, float64): sum_k min_j Delta(Y_j, X_k), k = 1..L, plus the
+        progress shortfall (``cost="progress"``) and the switch cost of first controls ``u0 (Q, 2)``
+        failing the smoothening test against ``u_prev``. Takes the square roots of ``batch.dmin``
+        in place when the windows were searched squared."""
+        cfg, s = self.cfg, self.reference.arc_length
+        if not batch.aw:
+            np.sqrt(batch.dmin, out=batch.dmin)
+        cost = batch.dmin.sum(axis=0, dtype=np.float64)
+        if cfg.cost == "progress":
+            nominal = min(self.horizon * cfg.step_m, s[-1] - s[j0])
+            shortfall = np.maximum(nominal - (s[batch.idx] - s[j0]), 0.0)
+            cost += cfg.progress_weight * shortfall
+        elif cfg.cost != "paper":
+            raise ValueError(f"unknown MPC cost {cfg.cost!r}")
+        if u_prev is not None and cfg.switch_cost_m:
+            cost += cfg.switch_cost_m * (control_distance(u0, u_prev) >= cfg.sigma)
+        return cost
+
+    # -- one call ------------------------------------------------------------------------------
+    def plan(self, pose_xyt, progress_index: int, model, rng: np.random.Generator, u_prev=None) -> MPCResult:
+        """The control for the object at ``pose_xyt`` (3,) (m, m, rad) with monotonic progress
+        index ``progress_index``; ``model`` a ``RolloutModel`` (a ``KernelRolloutModel`` takes the
+        kernel path); ``u_prev`` (2,) the previously executed control (for ``max_change``,
+        ``include_previous`` and ``switch_cost_m``), None if there is none. Draws the perturbations
+        from ``rng``."""
+        cfg, ref = self.cfg, self.reference
+        pose = np.asarray(pose_xyt, dtype=float)
+        if self.samples <= 0 or self.horizon <= 0:
+            u, _, target = greedy_control(pose, ref.points, progress_index, model, cfg)
+            return MPCResult(u, 0.0, pose[None].copy(), target)
+        j0 = self.search_start(pose, progress_index)
+        batch = self._batch(model)
+        self.draw_perturbations(batch, rng)
+        rt = ref.theta
+        step = getattr(model, "typical_step_m", None) if cfg.clamp_desired else None
+        batch.start(pose[0], pose[1], rt[j0] + float(wrap_angle(pose[2] - rt[j0])), j0, float(step) if step else None)
+        up = None if u_prev is None else np.asarray(u_prev, dtype=float)
+        u0 = self._roll_out(batch, up)
+        cost = self.score(batch, j0, u0, up)
+        q = int(np.argmin(cost))
+        best = batch.traj[:, :, q].astype(np.float64)
+        best[:, 2] = wrap_angle(best[:, 2])
+        return MPCResult(u0[q].astype(np.float64), float(cost[q]), best, min(j0 + 1, len(ref) - 1), cost)
+
+    def _roll_out(self, batch: RolloutBatch, u_prev: np.ndarray | None) -> np.ndarray:
+        """Advance the batch over the horizon; returns the first controls ``(Q, 2)``."""
+        # the phases as bound methods, looked up once (the loop runs them L times)
+        search, desire, inverse, forward, integrate = (batch.search_windows, batch.desired_motion,
+                                                       batch.inverse_model, batch.forward_model, batch.integrate)
+        u0 = None
+        for k in range(self.horizon):
+            if k > 0:
+                search(k)
+            desire(k)
+            a, b = inverse(k)
+            if k == 0:
+                u0 = self.first_controls(a, b, u_prev)
+                a, b = u0[:, 0], u0[:, 1]
+            integrate(k, *forward(a, b))
+        search(self.horizon)
+        return u0
+
+    def _batch(self, model) -> RolloutBatch:
+        """The one place choosing the model path: the kernel path for a ``KernelRolloutModel`` (its
+        kernels' dtype), else the plain ``RolloutModel`` path (float64). Buffers made once per path
+        and dtype, bound to this call's model."""
+        kernels = rollout_kernels_of(model, self.cfg.kernel_precision)
+        kind, dtype = (KernelRollouts, kernels.dtype) if kernels is not None else (ModelRollouts, np.dtype(np.float64))
+        batch = self._batches.get((kind, dtype))
+        if batch is None:
+            cfg = self.cfg
+            tables = self.reference.window_tables(self.window_width, self.lookahead, bool(cfg.angle_weight), dtype)
+            batch = self._batches[(kind, dtype)] = kind(self.samples, self.horizon, self.perturbed_steps, tables,
+                                                        cfg.angle_weight, bool(cfg.target_heading), dtype)
+        batch.bind(kernels if kernels is not None else model)
+        return batch
