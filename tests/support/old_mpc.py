@@ -1,6 +1,7 @@
 """The ORACLE of the planner tests: ``mpc_control`` as it was before the planner object (commit
 e4c4645, ``unopush/core/mpc.py``), with the private helpers it used, kept verbatim. The planner
-must reproduce every output of it bit for bit (tests/core/test_mpc_fast.py). Do not edit."""
+must reproduce every output of it bit for bit (tests/core/test_mpc_fast.py). Do not edit: the one
+change is `OLD_SIGMA`, the value of the since removed `MPCConfig.sigma` (now `ExecutionConfig.sigma`)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ from unopush.core.controls import control_distance
 from unopush.core.mpc import MPCConfig, MPCResult
 from unopush.core.rollout_model import RolloutModel
 from unopush.core.se2 import nearest_waypoint, relative_xyt, wrap_angle
+
+OLD_SIGMA = 0.3  # MPCConfig.sigma of the old code (now ExecutionConfig.sigma, given to the planner)
 
 
 def _cumlen(reference: np.ndarray) -> np.ndarray:
@@ -312,7 +315,7 @@ def mpc_control(pose_xyt, reference, progress_index: int, model: RolloutModel, c
     elif cfg.cost != "paper":
         raise ValueError(f"unknown MPC cost {cfg.cost!r}")
     if u_prev is not None and cfg.switch_cost_m:
-        cost += cfg.switch_cost_m * (control_distance(u0, up) >= cfg.sigma)
+        cost += cfg.switch_cost_m * (control_distance(u0, up) >= OLD_SIGMA)
     q = int(np.argmin(cost))
     best = traj[:, :, q].astype(np.float64)
     best[:, 2] = wrap_angle(best[:, 2])

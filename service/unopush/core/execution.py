@@ -38,6 +38,9 @@ from unopush.core.controls import (
 from unopush.core.se2 import relative_xyt, wrap_angle
 from unopush.core.workspace import EXECUTION_MARGIN_M, Workspace
 
+# Alg. 5's smoothening threshold on ||u_prev - u|| (rad); the MPC's switch cost uses the same test
+SMOOTHING_SIGMA_RAD = 0.3
+
 
 @dataclass(frozen=True)
 class ExecutionConfig:
@@ -55,7 +58,7 @@ class ExecutionConfig:
     onset_translation_m: float = 0.0003
     onset_rotation_rad: float = 0.003
     max_approach_m: float = 0.12  # travel along the push line without motion before giving up
-    sigma: float = 0.3  # Alg. 5 threshold on ||u_prev - u|| (rad)
+    sigma: float = SMOOTHING_SIGMA_RAD  # Alg. 5 threshold on ||u_prev - u|| (rad); also the MPC's switch test
     max_hop_m: float = 0.02  # smoothen only if P' is this close to the pusher
     lead_m: float = 0.0005  # extra path beyond one tick of travel
     arrive_tol_m: float = 0.001  # "at P"

@@ -60,7 +60,6 @@ class MPCConfig:
     include_greedy: bool = True
     clamp_desired: bool = True
     switch_cost_m: float = 0.02
-    sigma: float = 0.3
     include_previous: bool = True
     lookahead: int = 2
     max_change: float = 0.25

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from unopush.core.controls import control_distance
+from unopush.core.execution import SMOOTHING_SIGMA_RAD
 from unopush.core.greedy import greedy_control
 from unopush.core.mpc import MPCConfig, MPCResult
 from unopush.core.mpc_reference import PreparedReference
@@ -44,7 +45,8 @@ class SamplingPlanner:
     calls share the buffers (the ``MPCResult`` owns its arrays, so results stay valid).
     """
 
-    def __init__(self, reference, cfg: MPCConfig):
+    def __init__(self, reference, cfg: MPCConfig, smoothing_sigma: float = SMOOTHING_SIGMA_RAD):
+        self.smoothing_sigma = float(smoothing_sigma)  # Alg. 5's sigma: the switch cost's test
         self.reference = reference if isinstance(reference, PreparedReference) else PreparedReference(reference)
         self.cfg = cfg
         self.samples, self.horizon = int(cfg.samples), int(cfg.horizon)
@@ -103,7 +105,7 @@ class SamplingPlanner:
         elif cfg.cost != "paper":
             raise ValueError(f"unknown MPC cost {cfg.cost!r}")
         if u_prev is not None and cfg.switch_cost_m:
-            cost += cfg.switch_cost_m * (control_distance(u0, u_prev) >= cfg.sigma)
+            cost += cfg.switch_cost_m * (control_distance(u0, u_prev) >= self.smoothing_sigma)
         return cost
 
     # -- one call ------------------------------------------------------------------------------

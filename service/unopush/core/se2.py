@@ -16,7 +16,6 @@ import numpy as np
 #: Weight of the orientation term of the distance Delta, in metres per radian. A rotation of the
 #: object by dtheta moves points on its boundary by about ``r * dtheta``; with the object
 #: half-sizes of the paper (about 0.05 m) one radian of heading error is "worth" 0.05 m.
-ANGLE_WEIGHT = 0.05
 
 
 def wrap_angle(a):
@@ -83,7 +82,7 @@ def relative_xyt(a, b) -> np.ndarray:
     return np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(b[..., 2] - a[..., 2])], axis=-1)
 
 
-def distance(A_xyt, B_xyt, angle_weight: float = ANGLE_WEIGHT) -> np.ndarray:
+def distance(A_xyt, B_xyt, angle_weight: float = 0.0) -> np.ndarray:
     """Delta(A, B) in metres: Euclidean position distance + ``angle_weight * |wrapped dtheta|``.
 
     Arrays broadcast; ``(..., 2)`` inputs (no angle) give the position distance only.
@@ -97,7 +96,7 @@ def distance(A_xyt, B_xyt, angle_weight: float = ANGLE_WEIGHT) -> np.ndarray:
 
 
 def nearest_waypoint(pose_xyt, reference, start: int = 0, window: int | None = None,
-                     angle_weight: float = ANGLE_WEIGHT) -> int:
+                     angle_weight: float = 0.0) -> int:
     """Index of the waypoint nearest to ``pose_xyt`` (by ``distance``) in ``[start, start+window)``.
 
     The search is restricted to a window ahead of ``start`` so progress along the reference is

@@ -101,14 +101,13 @@ class Explorer:
 class TrackerConfig:
     """Termination and safety: goal tolerance delta (m, position to the last waypoint, checked only
     within ``goal_window`` waypoints of the end because references may be closed); run-away error
-    (m); consecutive no-contact pushes; tick limit; progress window (waypoints)."""
+    (m); consecutive no-contact pushes; tick limit. The progress window is ``MPCConfig.window``."""
 
     goal_tolerance_m: float = 0.004
     goal_window: int = 3
     runaway_error_m: float = 0.03
     max_no_contact: int = 5
     max_ticks: int = 20000
-    window: int = 30
     # run-away recovery (deviation, docs/algorithm.md): when the error at the end of a push exceeds
     # recovery_error_m and grew over the last recovery_growth pushes (or exceeds recovery_hard_m),
     # the next recovery_controls controls are chosen and executed without the smoothness
@@ -153,9 +152,10 @@ class Tracker:
         self.dataset = dataset if dataset is not None else models.dataset.copy()
         self.cfg = cfg or TrackerConfig()
         prepared = PreparedReference(self.ref)
-        self._planner = SamplingPlanner(prepared, self.mpc_cfg)
+        sigma = self.exec.cfg.sigma
+        self._planner = SamplingPlanner(prepared, self.mpc_cfg, sigma)
         far_cfg = replace(self.mpc_cfg, lookahead=max(int(self.cfg.far_lookahead), 0))
-        self._far_planner = SamplingPlanner(prepared, far_cfg)  # planners keep their buffers across ticks
+        self._far_planner = SamplingPlanner(prepared, far_cfg, sigma)  # planners keep their buffers across ticks
         if self.cfg.update_epsilon is not None:
             self.dataset.epsilon = float(self.cfg.update_epsilon)
         self.dataset.mark_transferred()
@@ -191,10 +191,11 @@ class Tracker:
         c, M = self.cfg, len(self.ref)
         self.ticks += 1
         self.path.append(pose.copy())
-        j = nearest_waypoint(pose, self.ref, self.progress_index, c.window, self.mpc_cfg.angle_weight)
+        window = self.mpc_cfg.window
+        j = nearest_waypoint(pose, self.ref, self.progress_index, window, self.mpc_cfg.angle_weight)
         self.progress_index = max(self.progress_index, j)
         lo = max(self.progress_index - 1, 0)
-        self.error_m = float(point_to_polyline(pose[None, :2], self.ref[lo:self.progress_index + c.window])[0])
+        self.error_m = float(point_to_polyline(pose[None, :2], self.ref[lo:self.progress_index + window])[0])
         if self.progress_index >= M - 1 or (
             self.progress_index >= M - 1 - c.goal_window
             and np.hypot(*(pose[:2] - self.ref[-1, :2])) < c.goal_tolerance_m
