@@ -13,8 +13,21 @@ from unopush_sim.scene import Scene
 from unopush_sim.spec import ObjectSpec
 
 
-def half_length_x(spec: ObjectSpec) -> float:
-    return max(p.offset_m[0] + p.size_m[0] / 2 for p in spec.parts if abs(p.bottom_z) < 1e-6)
+def back_x(spec: ObjectSpec) -> float:
+    """The smallest x of any part (object frame): a push along +x starts behind it."""
+    xs = []
+    for part in spec.parts:
+        if part.kind == "cylinder":
+            xs.append(part.offset_m[0] - part.size_m[0] / 2)
+            continue
+        if part.kind == "box":
+            hx, hy = part.size_m[0] / 2, part.size_m[1] / 2
+            local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+        else:
+            local = part.mesh_vertices[:, :2]
+        c, s = math.cos(part.yaw_rad), math.sin(part.yaw_rad)
+        xs.append(part.offset_m[0] + float((local[:, 0] * c - local[:, 1] * s).min()))
+    return min(xs)
 
 
 def body_frame_push(spec: ObjectSpec, world_yaw: float, *, duration_s: float = 2.0, speed_mps: float = 0.05,
@@ -27,7 +40,7 @@ def body_frame_push(spec: ObjectSpec, world_yaw: float, *, duration_s: float = 2
         c, s = math.cos(world_yaw), math.sin(world_yaw)
         rot = np.array([[c, -s], [s, c]])
         scene.load_object(spec, (0.0, 0.0, world_yaw))
-        start_b = np.array([-(half_length_x(spec) + cfg.pusher_radius_m + 0.003), offset_y_m])
+        start_b = np.array([back_x(spec) - cfg.pusher_radius_m - 0.003, offset_y_m])
         h = cfg.push_height_m
         first = np.array([*(rot @ start_b), h])
         scene.set_tip_target(first)

@@ -7,7 +7,6 @@ Table frame = world frame: origin at the centre of the table-top surface, z up.
 from __future__ import annotations
 
 import math
-import os
 import re
 import tempfile
 from dataclasses import dataclass
@@ -200,14 +199,9 @@ class Scene:
             self._textures[tag_id] = p.loadTexture(str(path), physicsClientId=self.cid)
         return self._textures[tag_id]
 
-    def load_object(self, spec: ObjectSpec, pose: tuple[float, float, float]) -> None:
-        """Replace the object by ``spec`` at planar ``pose`` (object frame in the table frame)."""
+    def _body_shapes(self, spec: ObjectSpec, com: np.ndarray) -> tuple[int, int]:
+        """The base's compound collision and visual shapes, part frames relative to the centre of mass."""
         c = self.cid
-        if self.body is not None:
-            p.removeBody(self.body, physicsClientId=c)
-            p.removeBody(self.tag_body, physicsClientId=c)
-        com = np.array(spec.com_offset_m)
-        self._com_local = com
         kinds, sizes, radii, lengths, files, scales, frames, orns, colors = [], [], [], [], [], [], [], [], []
         for part in spec.parts:
             frames.append(list(np.array(part.offset_m) - com))
@@ -236,22 +230,56 @@ class Scene:
         vis = p.createVisualShapeArray(kinds, radii=radii, halfExtents=sizes, lengths=lengths, fileNames=files,
                                        meshScales=scales, rgbaColors=colors, visualFramePositions=frames,
                                        visualFrameOrientations=orns, physicsClientId=c)
-        # Bullet's sphere-box contact is exact but sphere-cylinder contact (GJK) is not: a cylinder part
-        # touches the pusher through a sphere proxy of the same radius centred at the push height
-        # (a fixed link that collides with the pusher only; the cylinder itself ignores the pusher).
-        proxies = [pt for pt in spec.parts if pt.kind == "cylinder" and abs(pt.bottom_z) < 1e-6
-                   and pt.top_z > self.cfg.push_height_m]
-        h = self.cfg.push_height_m
-        link_cols = [p.createCollisionShape(p.GEOM_SPHERE, radius=pt.size_m[0] / 2, physicsClientId=c)
-                     for pt in proxies]
+        return col, vis
+
+    def _contact_proxies(self, spec: ObjectSpec, com: np.ndarray) -> list[tuple[int, list[float], tuple]]:
+        """(collision shape, position, orientation) of the links that alone touch the pusher when a part
+        is a cylinder; none otherwise (the base itself touches it).
+
+        Bullet's sphere-box contact is exact but sphere-cylinder contact (GJK) is not: a cylinder part
+        spanning the push height touches the pusher through a sphere proxy of its radius centred at the
+        push height. A filter excludes the pusher from the whole base, not from one of its parts, so
+        every other part then touches the pusher through a link of its own shape (a cylinder above or
+        below the push height: Bullet's cylinder). The links collide with nothing but the pusher."""
+        if not any(pt.kind == "cylinder" for pt in spec.parts):
+            return []
+        c, h = self.cid, self.cfg.push_height_m
+        proxies = []
+        for pt in spec.parts:
+            frame = [pt.offset_m[0] - com[0], pt.offset_m[1] - com[1], pt.offset_m[2] - com[2]]
+            orn = p.getQuaternionFromEuler([0, 0, pt.yaw_rad])
+            if pt.kind == "cylinder" and pt.bottom_z <= h < pt.top_z:
+                shape = p.createCollisionShape(p.GEOM_SPHERE, radius=pt.size_m[0] / 2, physicsClientId=c)
+                frame, orn = [frame[0], frame[1], h - com[2]], (0, 0, 0, 1)
+            elif pt.kind == "cylinder":
+                shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=pt.size_m[0] / 2, height=pt.size_m[2],
+                                               physicsClientId=c)
+            elif pt.kind == "box":
+                shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[s / 2 for s in pt.size_m], physicsClientId=c)
+            else:
+                shape = p.createCollisionShape(p.GEOM_MESH, fileName=pt.mesh_file, meshScale=list(pt.mesh_scale),
+                                               physicsClientId=c)
+            proxies.append((shape, frame, orn))
+        return proxies
+
+    def load_object(self, spec: ObjectSpec, pose: tuple[float, float, float]) -> None:
+        """Replace the object by ``spec`` at planar ``pose`` (object frame in the table frame)."""
+        c = self.cid
+        if self.body is not None:
+            p.removeBody(self.body, physicsClientId=c)
+            p.removeBody(self.tag_body, physicsClientId=c)
+        com = np.array(spec.com_offset_m)
+        self._com_local = com
+        col, vis = self._body_shapes(spec, com)
+        proxies = self._contact_proxies(spec, com)
         n = len(proxies)
         # a link without a visual would be drawn with its collision shape: give it a speck instead
         speck = p.createVisualShape(p.GEOM_SPHERE, radius=1e-4, rgbaColor=[0, 0, 0, 0], physicsClientId=c)
         self.body = p.createMultiBody(
             spec.mass_kg, col, vis, [0, 0, com[2]],
-            linkMasses=[PROXY_MASS_KG] * n, linkCollisionShapeIndices=link_cols, linkVisualShapeIndices=[speck] * n,
-            linkPositions=[[pt.offset_m[0] - com[0], pt.offset_m[1] - com[1], h - com[2]] for pt in proxies],
-            linkOrientations=[[0, 0, 0, 1]] * n, linkInertialFramePositions=[[0, 0, 0]] * n,
+            linkMasses=[PROXY_MASS_KG] * n, linkCollisionShapeIndices=[s for s, _, _ in proxies],
+            linkVisualShapeIndices=[speck] * n, linkPositions=[f for _, f, _ in proxies],
+            linkOrientations=[o for _, _, o in proxies], linkInertialFramePositions=[[0, 0, 0]] * n,
             linkInertialFrameOrientations=[[0, 0, 0, 1]] * n, linkParentIndices=[0] * n,
             linkJointTypes=[p.JOINT_FIXED] * n, linkJointAxis=[[0, 0, 1]] * n, physicsClientId=c)
         pusher_link = self.rod_link if self.cfg.arm else -1
@@ -431,14 +459,3 @@ class Scene:
         except p.error:
             pass
         self._tmp.cleanup()
-
-
-def tag_pose_in_table(spec: ObjectSpec, pose: tuple[float, float, float]) -> tuple[float, float, float]:
-    """Planar pose of the tag centre for an object pose (object frame composed with the tag placement)."""
-    x, y, th = pose
-    c, s = math.cos(th), math.sin(th)
-    ox, oy = spec.tag.offset_xy_m
-    return x + c * ox - s * oy, y + s * ox + c * oy, th + spec.tag.yaw_rad
-
-
-os.environ.setdefault("PYBULLET_EGL", "0")

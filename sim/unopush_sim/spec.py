@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -13,8 +13,12 @@ from typing import Any
 import numpy as np
 from unopush.errors import SpecError
 
+from unopush_sim.footprint import hull_contains, part_region, read_obj_vertices, resting_parts, union_contains
+from unopush_sim.pressure import DEFAULT_SPACING_M, PressureError, centred_weights, support_points
+
 GRAVITY = 9.81  # m/s^2
-DEFAULT_GRID = 7  # support points per side of a part's footprint
+MESH_SIZE_TOL_M = 0.001  # a mesh's scaled bounding box must match its part's size_m (and be centred) this well
+TAG_FACE_TOL_M = 0.001   # a part's top within this of the tag plane carries the tag
 TAG_BORDER_CELLS = 1  # white quiet zone around the 8-cell black square (tag36h11 is 10 cells wide)
 TAG_CELLS = 8
 
@@ -25,9 +29,10 @@ class PartSpec:
     size_m: tuple[float, float, float]  # box: x y z; cylinder: diameter diameter height; mesh: AABB
     offset_m: tuple[float, float, float]  # centre of the part in the object frame
     yaw_rad: float = 0.0
-    mesh_file: str | None = None
+    mesh_file: str | None = None    # absolute path
     mesh_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     color: tuple[float, float, float, float] = (0.8, 0.3, 0.2, 1.0)
+    mesh_vertices: np.ndarray | None = field(default=None, repr=False, compare=False)  # scaled, part frame
 
     @property
     def bottom_z(self) -> float:
@@ -132,8 +137,9 @@ TOP_FIELDS = {"schema", "name", "description", "parts", "mass_kg", "com_offset_m
               "patches"}
 
 
-def parse_spec(data: Any) -> ObjectSpec:
-    """Validate a spec (a parsed JSON object) into an ObjectSpec, or raise SpecError."""
+def parse_spec(data: Any, base_dir: str | Path | None = None) -> ObjectSpec:
+    """Validate a spec (a parsed JSON object) into an ObjectSpec, or raise SpecError. A relative mesh
+    ``file`` is relative to ``base_dir`` (the spec file's folder; default the working directory)."""
     d = _obj(data, "", TOP_FIELDS)
     if "schema" in d and d["schema"] != 1:
         raise SpecError("unsupported spec schema (this simulator reads 1)", "schema")
@@ -145,7 +151,8 @@ def parse_spec(data: Any) -> ObjectSpec:
         raise SpecError("must be a non-empty list", "parts")
     if len(raw_parts) > 32:
         raise SpecError("at most 32 parts", "parts")
-    parts = tuple(_part(p, f"parts[{i}]") for i, p in enumerate(raw_parts))
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    parts = tuple(_part(p, f"parts[{i}]", base) for i, p in enumerate(raw_parts))
     bottom = min(p.bottom_z for p in parts)
     if abs(bottom) > 1e-6:
         raise SpecError(f"the lowest part must rest on z = 0 of the object frame (lowest bottom is {bottom:.4f})",
@@ -158,13 +165,11 @@ def parse_spec(data: Any) -> ObjectSpec:
     if not 0 < com[2] < height:
         raise SpecError("z must lie inside the object's height", "com_offset_m")
     fr = _friction(d.get("friction", {}))
-    foot = footprint_grid(parts, DEFAULT_GRID)
-    if len(foot) == 0:
-        raise SpecError("no part rests on the table", "parts")
-    lo, hi = foot.min(axis=0), foot.max(axis=0)
-    if not ((lo <= np.array(com[:2])) & (np.array(com[:2]) <= hi)).all():
-        raise SpecError("the centre of mass must lie over the footprint", "com_offset_m")
-    support_xy, support_w = _pressure(d.get("pressure", {"kind": "com"}), parts, com)
+    foot = _footprint(parts)
+    if not hull_contains(foot, com[:2]):
+        raise SpecError(f"the centre of mass ({com[0]:.4f}, {com[1]:.4f}) must lie inside the convex hull of the "
+                        "footprint", "com_offset_m")
+    support_xy, support_w = _pressure(d.get("pressure", {"kind": "com"}), parts, foot, com)
     tag = _tag(d.get("tag"), parts, height)
     patches = tuple(_patch(p, f"patches[{i}]") for i, p in enumerate(_list(d.get("patches", []), "patches")))
     desc = d.get("description", "")
@@ -180,7 +185,7 @@ def _list(v: Any, where: str) -> list:
     return v
 
 
-def _part(p: Any, where: str) -> PartSpec:
+def _part(p: Any, where: str, base: Path) -> PartSpec:
     p = _obj(p, where, {"kind", "size_m", "offset_m", "yaw_rad", "file", "scale", "color"})
     kind = p.get("kind")
     if kind not in ("box", "cylinder", "mesh"):
@@ -190,7 +195,6 @@ def _part(p: Any, where: str) -> PartSpec:
     color = _vec(p.get("color", [0.8, 0.3, 0.2, 1.0]), 4, f"{where}.color")
     if not all(0 <= c <= 1 for c in color):
         raise SpecError("must be 4 numbers in [0, 1] (RGBA)", f"{where}.color")
-    mesh_file, scale = None, (1.0, 1.0, 1.0)
     if kind == "cylinder":
         s = p.get("size_m")
         if isinstance(s, list) and len(s) == 2:  # [diameter, height]
@@ -202,14 +206,28 @@ def _part(p: Any, where: str) -> PartSpec:
         size = _vec(p.get("size_m"), 3, f"{where}.size_m", positive=True)
     if max(size) > 1.0:
         raise SpecError("each dimension must be at most 1 m", f"{where}.size_m")
-    if kind == "mesh":
-        f = p.get("file")
-        if not isinstance(f, str) or not Path(f).is_file():
-            raise SpecError("must name an existing mesh file (.obj)", f"{where}.file")
-        mesh_file = f
-        scale = _vec(p.get("scale", [1, 1, 1]), 3, f"{where}.scale", positive=True)
-    return PartSpec(kind=kind, size_m=size, offset_m=offset, yaw_rad=yaw, mesh_file=mesh_file, mesh_scale=scale,
-                    color=color)
+    part = PartSpec(kind=kind, size_m=size, offset_m=offset, yaw_rad=yaw, color=color)
+    return _mesh(p, where, base, part) if kind == "mesh" else part
+
+
+def _mesh(p: dict[str, Any], where: str, base: Path, part: PartSpec) -> PartSpec:
+    """A mesh part with its file resolved and read; its scaled bounding box must be its size_m,
+    centred on the part's origin (offset_m is the centre of the part)."""
+    f = p.get("file")
+    if not isinstance(f, str) or not (base / f).is_file():
+        raise SpecError("must name an existing mesh file (.obj)", f"{where}.file")
+    path = (base / f).resolve()
+    scale = _vec(p.get("scale", [1, 1, 1]), 3, f"{where}.scale", positive=True)
+    try:
+        verts = read_obj_vertices(path) * np.array(scale)
+    except (OSError, ValueError) as exc:
+        raise SpecError(f"not a readable .obj mesh: {exc}", f"{where}.file") from exc
+    lo, hi = verts.min(axis=0), verts.max(axis=0)
+    misfit = np.abs(hi - lo - np.array(part.size_m)).max(initial=0.0), np.abs(hi + lo).max(initial=0.0) / 2
+    if max(misfit) > MESH_SIZE_TOL_M:
+        raise SpecError(f"must be the scaled mesh's bounding box, centred on the part origin (the mesh spans "
+                        f"{np.round(lo, 4).tolist()} to {np.round(hi, 4).tolist()})", f"{where}.size_m")
+    return replace(part, mesh_file=str(path), mesh_scale=scale, mesh_vertices=verts)
 
 
 def _friction(f: Any) -> FrictionSpec:
@@ -226,26 +244,24 @@ def _friction(f: Any) -> FrictionSpec:
     )
 
 
-def footprint_grid(parts: tuple[PartSpec, ...], n: int) -> np.ndarray:
-    """n x n support points over the footprint of every part resting on the table (object frame)."""
-    pts = []
-    for p in parts:
-        if abs(p.bottom_z) > 1e-6:
-            continue
-        hx, hy = p.size_m[0] / 2, p.size_m[1] / 2
-        u = (np.arange(n) + 0.5) / n * 2 - 1  # cell centres in (-1, 1)
-        gx, gy = np.meshgrid(u * hx, u * hy, indexing="ij")
-        local = np.stack([gx.ravel(), gy.ravel()], axis=1)
-        if p.kind == "cylinder":
-            local = local[(local[:, 0] / hx) ** 2 + (local[:, 1] / hy) ** 2 <= 1.0 + 1e-9]
-        c, s = math.cos(p.yaw_rad), math.sin(p.yaw_rad)
-        rot = np.array([[c, -s], [s, c]])
-        pts.append(local @ rot.T + np.array(p.offset_m[:2]))
-    return np.concatenate(pts, axis=0)
+def _footprint(parts: tuple[PartSpec, ...]) -> list:
+    """The regions of the parts resting on the table (their union is the footprint)."""
+    regions = []
+    for i in resting_parts(parts):
+        r = part_region(parts[i], "bottom")
+        if r is None:
+            raise SpecError("a mesh part resting on the table needs a flat bottom face (it stands on an edge or a "
+                            "point)", f"parts[{i}]")
+        regions.append(r)
+    return regions
 
 
-def _pressure(pr: Any, parts: tuple[PartSpec, ...], com: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
-    pr = _obj(pr, "pressure", {"kind", "grid", "points"})
+def _pressure(pr: Any, parts: tuple[PartSpec, ...], foot: list,
+              com: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+    pr = _obj(pr, "pressure", {"kind", "spacing_m", "points", "grid"})
+    if "grid" in pr:
+        raise SpecError("replaced by pressure.spacing_m (support points per area, default "
+                        f"{DEFAULT_SPACING_M} m)", "pressure.grid")
     kind = pr.get("kind", "com")
     if kind not in ("uniform", "com", "points"):
         raise SpecError("must be one of uniform, com, points", "pressure.kind")
@@ -258,28 +274,27 @@ def _pressure(pr: Any, parts: tuple[PartSpec, ...], com: tuple[float, float, flo
         if (w < 0).any() or w.sum() <= 0:
             raise SpecError("weights (third number) must be >= 0 with a positive sum", "pressure.points")
         return xy, w / w.sum()
-    grid = pr.get("grid", DEFAULT_GRID)
-    if isinstance(grid, bool) or not isinstance(grid, int) or not 2 <= grid <= 25:
-        raise SpecError("must be an integer in [2, 25]", "pressure.grid")
-    xy = footprint_grid(parts, grid)
-    if len(xy) == 0:
-        raise SpecError("no part rests on the table", "parts")
-    w = np.full(len(xy), 1.0 / len(xy))
-    if kind == "com":
-        # linear pressure whose centre is the centre of mass: w_i = (1 + g.(r_i - r0)) / K
-        r0 = xy.mean(axis=0)
-        d = xy - r0
-        s_mat = d.T @ d / len(xy)
-        target = np.array(com[:2]) - r0
-        if np.linalg.norm(target) > 1e-9:
-            g = np.linalg.solve(s_mat, target)
-            w = (1 + d @ g) / len(xy)
-            if (w < -1e-12).any():
-                raise SpecError("centre of mass too far off the footprint centre for a linear pressure; "
-                                "give pressure.points", "com_offset_m")
-            w = np.clip(w, 0, None)
-            w = w / w.sum()
-    return xy, w
+    spacing = pr.get("spacing_m")
+    if spacing is not None:
+        spacing = _num(spacing, "pressure.spacing_m", positive=True)
+        if not 0.001 <= spacing <= 0.05:
+            raise SpecError("must be in [0.001, 0.05] m", "pressure.spacing_m")
+    try:
+        xy = support_points(foot, spacing)
+    except PressureError as exc:
+        raise SpecError(str(exc), "pressure.spacing_m") from exc
+    for i, region in zip(resting_parts(parts), foot, strict=True):
+        if not region.contains(xy).any():
+            raise SpecError(f"parts[{i}]'s footprint holds no support point at this spacing: use a finer one",
+                            "pressure.spacing_m")
+    if kind == "uniform":
+        return xy, np.full(len(xy), 1.0 / len(xy))
+    try:
+        return xy, centred_weights(xy, np.array(com[:2]))
+    except PressureError as exc:
+        raise SpecError(f"the centre of mass lies within half a support spacing of the footprint's edge, outside "
+                        f"the convex hull of the support points ({exc}): move it inwards, set a finer "
+                        "pressure.spacing_m or give pressure.points", "com_offset_m") from exc
 
 
 def _tag(t: Any, parts: tuple[PartSpec, ...], height: float) -> TagSpec:
@@ -297,7 +312,25 @@ def _tag(t: Any, parts: tuple[PartSpec, ...], height: float) -> TagSpec:
     h = t.get("height_m")
     if h is not None:
         h = _num(h, "tag.height_m", positive=True)
-    return TagSpec(id=tid, size_m=size, offset_xy_m=off, yaw_rad=yaw, height_m=h)
+    tag = TagSpec(id=tid, size_m=size, offset_xy_m=off, yaw_rad=yaw, height_m=h)
+    _check_tag_on_top(tag, parts, height if h is None else h)
+    return tag
+
+
+def _check_tag_on_top(tag: TagSpec, parts: tuple[PartSpec, ...], plane_z: float) -> None:
+    """The tag's black square must lie on the top faces of the parts whose top is the tag plane (the
+    white border may overhang: the plate carrying it is drawn anyway)."""
+    faces = [part_region(p, "top") for p in parts if abs(p.top_z - plane_z) <= TAG_FACE_TOL_M]
+    faces = [f for f in faces if f is not None]
+    if not faces:
+        raise SpecError(f"no part's top face lies at the tag plane z = {plane_z:.4f} m", "tag.height_m")
+    u = np.linspace(-tag.size_m / 2, tag.size_m / 2, 9)
+    gx, gy = np.meshgrid(u, u, indexing="ij")
+    c, s = math.cos(tag.yaw_rad), math.sin(tag.yaw_rad)
+    square = np.stack([gx.ravel(), gy.ravel()], axis=1) @ np.array([[c, s], [-s, c]]) + np.array(tag.offset_xy_m)
+    if not union_contains(faces, square, tol_m=1e-6).all():
+        raise SpecError(f"the tag's black square ({tag.size_m} m at {list(tag.offset_xy_m)}) must lie on the "
+                        f"object's top face at z = {plane_z:.4f} m", "tag")
 
 
 def _patch(p: Any, where: str) -> Patch:
@@ -329,7 +362,9 @@ def load_builtin(name: str) -> ObjectSpec:
     return parse_spec(builtin_spec_data(name))
 
 
-def load_spec_file(path: str | Path) -> ObjectSpec:
+def read_spec_file(path: str | Path) -> dict[str, Any]:
+    """The JSON of a spec file with every relative mesh ``file`` made absolute (it is relative to the
+    spec file's folder), so the data means the same to a simulator with another working directory."""
     try:
         text = Path(path).read_text()
     except OSError as exc:
@@ -338,7 +373,16 @@ def load_spec_file(path: str | Path) -> ObjectSpec:
         data = json.loads(text)
     except ValueError as exc:
         raise SpecError(f"not valid JSON: {exc}", "file") from exc
-    return parse_spec(data)
+    folder = Path(path).resolve().parent
+    parts = data.get("parts") if isinstance(data, dict) else None
+    for part in parts if isinstance(parts, list) else []:
+        if isinstance(part, dict) and isinstance(part.get("file"), str) and not Path(part["file"]).is_absolute():
+            part["file"] = str(folder / part["file"])
+    return data
+
+
+def load_spec_file(path: str | Path) -> ObjectSpec:
+    return parse_spec(read_spec_file(path))
 
 
 def resolve(name_or_file: str) -> ObjectSpec:

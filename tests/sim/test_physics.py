@@ -7,6 +7,7 @@ import math
 import cv2
 import numpy as np
 import pytest
+from unopush_sim import random_objects
 from unopush_sim import spec as specs
 from unopush_sim.config import SceneConfig
 from unopush_sim.friction import friction_wrench
@@ -17,15 +18,32 @@ POS_ATOL_M = 1e-4      # 0.1 mm
 ANG_ATOL_RAD = math.radians(0.1)
 PIX_ATOL = 1.0
 WORLD_YAWS_DEG = range(0, 91, 15)
+RANDOM_SEED = 7  # one generated object of each kind (box, cylinder, L, T, prism)
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("generated")
+    return random_objects.write_objects(random_objects.random_objects(RANDOM_SEED, len(random_objects.KINDS)), out)
+
+
+def _assert_invariant(spec):
+    runs = np.array([body_frame_push(spec, math.radians(y)) for y in WORLD_YAWS_DEG])
+    assert np.ptp(runs[:, 0]) < POS_ATOL_M and np.ptp(runs[:, 1]) < POS_ATOL_M
+    assert np.ptp(runs[:, 2]) < ANG_ATOL_RAD
+    return runs
 
 
 @pytest.mark.parametrize("name", specs.builtin_names())
 def test_body_frame_push_is_invariant_to_world_yaw(name):
-    spec = specs.load_builtin(name)
-    runs = np.array([body_frame_push(spec, math.radians(y)) for y in WORLD_YAWS_DEG])
+    runs = _assert_invariant(specs.load_builtin(name))
     assert runs[0, 0] > 0.03, "the push must move the object"
-    assert np.ptp(runs[:, 0]) < POS_ATOL_M and np.ptp(runs[:, 1]) < POS_ATOL_M
-    assert np.ptp(runs[:, 2]) < ANG_ATOL_RAD
+
+
+@pytest.mark.parametrize("index", range(len(random_objects.KINDS)))
+def test_body_frame_push_of_generated_objects_is_invariant_to_world_yaw(generated, index):
+    runs = _assert_invariant(specs.load_spec_file(generated[index]))
+    assert math.hypot(runs[0, 0], runs[0, 1]) > 0.03, "the push must move the object"
 
 
 def test_friction_limiter_never_reverses_the_twist():
@@ -90,7 +108,15 @@ def test_intrinsics_project_a_known_point_onto_the_render(scene):
 
 @pytest.mark.parametrize("name", specs.builtin_names())
 def test_rendered_tag_is_a_true_apriltag_where_the_truth_says(scene, name):
-    spec = specs.load_builtin(name)
+    _assert_tag_rendered_where_the_truth_says(scene, specs.load_builtin(name))
+
+
+@pytest.mark.parametrize("index", range(len(random_objects.KINDS)))
+def test_rendered_tag_of_generated_objects_is_where_the_truth_says(scene, generated, index):
+    _assert_tag_rendered_where_the_truth_says(scene, specs.load_spec_file(generated[index]))
+
+
+def _assert_tag_rendered_where_the_truth_says(scene, spec):
     pose = (0.03, -0.04, 0.4)
     scene.load_object(spec, pose)
     cam = SceneConfig().camera
@@ -105,10 +131,12 @@ def test_rendered_tag_is_a_true_apriltag_where_the_truth_says(scene, name):
     st = scene.object_state()
     z = spec.tag_height_m
     rot = np.array([[math.cos(st.theta), -math.sin(st.theta)], [math.sin(st.theta), math.cos(st.theta)]])
+    centre = np.array([st.x, st.y]) + rot @ np.array(spec.tag.offset_xy_m)
     h = spec.tag.size_m / 2
     # cv2.aruco's corners 0..3 are (+h,+h), (-h,+h), (-h,-h), (+h,-h) of the AprilTag frame
-    # (x along the object x axis, y along the object's -y axis, z into the object)
+    # (x along the object x axis, y along the object's -y axis, z into the object); tags here have yaw 0
+    assert spec.tag.yaw_rad == 0
     for corner, (a, b) in zip(c, [(h, h), (-h, h), (-h, -h), (h, -h)], strict=True):
-        xy = np.array([st.x, st.y]) + rot @ np.array([a, -b])
+        xy = centre + rot @ np.array([a, -b])
         assert np.linalg.norm(corner - _project(model, (*xy, z))) < 2 * PIX_ATOL
-    assert np.linalg.norm(c.mean(axis=0) - _project(model, (st.x, st.y, z))) < PIX_ATOL
+    assert np.linalg.norm(c.mean(axis=0) - _project(model, (*centre, z))) < PIX_ATOL
