@@ -1,4 +1,4 @@
-"""`unopush study sim [--json] [--objects A,B,C,D] [--settings 1,2,3,4] [--N 10] [--Q 50] [--L 20]
+"""`unopush study sim [--json] [--objects A,B,C,D|SPEC.json,...] [--settings 1,2,3,4] [--N 10] [--Q 50] [--L 20]
 [--perception] [--radius 0.15] [--service-config FILE]`: the paper's transfer study on the PyBullet
 simulation, end to end.
 
@@ -34,12 +34,26 @@ LEARN_POSE = (-0.02, 0.0, 0.0)
 SETTINGS = {1: ("X", False), 2: ("X", True), 3: ("target", False), 4: ("target", True)}
 
 
-def _reset(client: Client, obj: str, pose) -> None:
-    req = json.dumps({"schema": 1, "object": obj, "pose": list(pose)}).encode()
+def _object_fields(obj: str) -> tuple[str, dict]:
+    """The object's name and the ``sim/reset`` fields that load it: a built-in name, or a spec file
+    (``*.json``, e.g. from ``unopush objects random``) sent as a whole spec, mesh paths made absolute."""
+    if not obj.endswith(".json"):
+        return obj, {"object": obj}
+    from unopush_sim.spec import read_spec_file
+
+    data = read_spec_file(obj)
+    return str(data.get("name", obj)), {"spec": data}
+
+
+def _reset(client: Client, obj: str, pose) -> str:
+    """Put ``obj`` (built-in name or spec file) at ``pose``; returns its name once the service sees it."""
+    name, fields = _object_fields(obj)
+    req = json.dumps({"schema": 1, **fields, "pose": list(pose)}).encode()
     replies = client.get(client.keys.sim_reset, req, timeout_s=10.0)
     if not replies or not json.loads(replies[0]).get("ok"):
         raise RuntimeError(f"reset to {obj} failed: {replies}")
-    _wait_pose(client, obj, pose)
+    _wait_pose(client, name, pose)
+    return name
 
 
 def _wait_pose(client: Client, obj: str, pose, timeout_s: float = 60.0) -> None:
@@ -77,16 +91,17 @@ def run(args) -> dict:
             _wait_pose(client, "X", (0.0, 0.0, 0.0))
             _learn(client, "X", "study-X", args)
             for obj in args.objects:
+                label = _object_fields(obj)[0]  # a spec file's object name
                 if any(SETTINGS[s][0] == "target" for s in args.settings):
-                    _learn(client, obj, f"study-{obj}", args)
+                    _learn(client, obj, f"study-{label}", args)
                 for setting in args.settings:
                     source, update = SETTINGS[setting]
-                    model = "study-X" if source == "X" else f"study-{obj}"
+                    model = "study-X" if source == "X" else f"study-{label}"
                     _reset(client, obj, START_POSE)
                     ref = {"kind": "circle", "radius_m": args.radius}
                     res = submit_and_wait(client, _goal(ref, {"source": "model", "name": model}, update, args),
                                           args.timeout)
-                    row = {"object": obj, "setting": setting, "model": model, "online_update": update}
+                    row = {"object": label, "setting": setting, "model": model, "online_update": update}
                     if isinstance(res, GoalResult):
                         row.update(status=res.status, reason=res.reason, mae_mm=res.mae_mm,
                                    max_error_mm=res.max_error_mm, steps=res.steps, duration_s=round(res.duration_s, 1),
