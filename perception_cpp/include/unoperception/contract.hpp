@@ -132,8 +132,10 @@ inline constexpr std::string_view kUptimeS = "uptime_s";
 inline constexpr std::string_view kCounters = "counters";
 inline constexpr std::string_view kTiming = "timing";
 inline constexpr std::string_view kDetail = "detail";
+// the typed capabilities of a robot endpoint (EndpointInfo); optional, never written by the sidecar
+inline constexpr std::string_view kEndpoint = "endpoint";
 inline constexpr std::array kFields = {kSchema,  kComponent, kState,  kVersion, kPid,
-                                       kUptimeS, kCounters,  kTiming, kDetail};
+                                       kUptimeS, kCounters,  kTiming, kDetail, kEndpoint};
 inline constexpr std::array kRequired = {kComponent, kState, kVersion, kPid, kUptimeS};
 }  // namespace component_status
 
