@@ -394,6 +394,17 @@ class ModelSource(Part):
     save_as: Name | None = None                        # store the learned/updated model under this name
 
 
+class AnalyticModelSource(Part):
+    """The analytic quasi-static model of an object spec (docs/objects.md; checked when the goal
+    builds it): the comparison controller, nothing is learned or stored."""
+
+    source: Literal["analytic"]
+    spec: Annotated[dict[str, Any], Field(min_length=1)]
+
+
+GoalModels = Annotated[ModelSource | AnalyticModelSource, Field(discriminator="source")]
+
+
 class MpcParams(Part):
     horizon: Annotated[int, Field(ge=1, le=50)] = 20       # L
     samples: Annotated[int, Field(ge=0, le=1000)] = 50     # Q
@@ -409,7 +420,7 @@ class Goal(Message):
     # "object": the reference starts at the object's pose when tracking starts (default for shapes);
     # "table": coordinates are absolute in the table frame (default for waypoint lists).
     anchor: Literal["object", "table"] | None = None
-    models: ModelSource = ModelSource(source="learn")
+    models: GoalModels = ModelSource(source="learn")
     online_update: bool = True
     mpc: MpcParams = MpcParams()
     speed_mps: Annotated[Finite, Field(gt=0.0, le=0.1)] = 0.05

@@ -1,6 +1,6 @@
 """`unopush study sim [--json] [--objects A,B,C,D|SPEC.json,...] [--settings 1,2,3,4] [--N 10] [--Q 50] [--L 20]
-[--perception] [--radius 0.15] [--service-config FILE]`: the paper's transfer study on the PyBullet
-simulation, end to end.
+[--perception] [--radius 0.15] [--service-config FILE] [--controller learned|analytic]`: the paper's transfer
+study on the PyBullet simulation, end to end.
 
 Starts the whole stack (router, lockstep sim, service; the perception sidecar with ``--perception``,
 otherwise the sim's true poses and no rendering, which is much faster), learns a model on X from N
@@ -9,6 +9,11 @@ setting puts the object at the same start pose and tracks the circle through the
 
 * #1 learned on X, transferred, no online update;   #2 learned on X, transferred, with update;
 * #3 learned on the target, no update;              #4 learned on the target, with update.
+
+``--controller analytic`` runs the same goals with the analytic model of each object's own spec
+(``models: {"source": "analytic", "spec": ...}``; docs/algorithm.md, "Analytic model") instead of a
+learned one: nothing is learned, the setting only switches the (then idle) online update, and the
+rows are marked ``controller: analytic``.
 
 Every run reports status (and the reason of a failure), MAE / max error (mm, tracking phase), steps
 and duration. The last stdout line is one JSON object ``{"study": "sim", "runs": [...], "summary":
@@ -67,6 +72,13 @@ def _wait_pose(client: Client, obj: str, pose, timeout_s: float = 60.0) -> None:
     raise RuntimeError(f"the service never saw {obj} at {pose}")
 
 
+def _spec_data(obj: str) -> dict:
+    """The whole spec of ``obj`` (built-in name or spec file, mesh paths absolute) for an analytic goal."""
+    from unopush_sim.spec import builtin_spec_data, read_spec_file
+
+    return read_spec_file(obj) if obj.endswith(".json") else builtin_spec_data(obj)
+
+
 def _goal(reference, models: dict, update: bool, args) -> dict:
     return {"schema": 1, "goal_id": f"study-{uuid.uuid4().hex[:8]}", "client_id": "study", "reference": reference,
             "models": models, "online_update": update,
@@ -89,19 +101,25 @@ def run(args) -> dict:
         cli = argparse.Namespace(connect=stack.endpoint, prefix=config.prefix)
         with Client(cli) as client:
             _wait_pose(client, "X", (0.0, 0.0, 0.0))
-            _learn(client, "X", "study-X", args)
+            analytic = args.controller == "analytic"
+            if not analytic:
+                _learn(client, "X", "study-X", args)
             for obj in args.objects:
                 label = _object_fields(obj)[0]  # a spec file's object name
-                if any(SETTINGS[s][0] == "target" for s in args.settings):
+                if not analytic and any(SETTINGS[s][0] == "target" for s in args.settings):
                     _learn(client, obj, f"study-{label}", args)
                 for setting in args.settings:
                     source, update = SETTINGS[setting]
                     model = "study-X" if source == "X" else f"study-{label}"
+                    models = {"source": "model", "name": model}
+                    if analytic:
+                        model, models = "analytic", {"source": "analytic", "spec": _spec_data(obj)}
                     _reset(client, obj, START_POSE)
                     ref = {"kind": "circle", "radius_m": args.radius}
-                    res = submit_and_wait(client, _goal(ref, {"source": "model", "name": model}, update, args),
-                                          args.timeout)
+                    res = submit_and_wait(client, _goal(ref, models, update, args), args.timeout)
                     row = {"object": label, "setting": setting, "model": model, "online_update": update}
+                    if analytic:
+                        row["controller"] = "analytic"
                     if isinstance(res, GoalResult):
                         row.update(status=res.status, reason=res.reason, mae_mm=res.mae_mm,
                                    max_error_mm=res.max_error_mm, steps=res.steps, duration_s=round(res.duration_s, 1),
@@ -116,9 +134,12 @@ def run(args) -> dict:
         done = [r["mae_mm"] for r in rows if r["status"] == "succeeded" and r["mae_mm"] is not None]
         summary[f"#{setting}"] = {"completed": f"{len(done)}/{len(rows)}",
                                   "mean_mae_mm": round(statistics.fmean(done), 3) if done else None}
-    return {"study": "sim", "N": args.N, "Q": args.Q, "L": args.L, "radius_m": args.radius,
-            "pose_source": "perception" if args.perception else "truth", "service_config": args.service_config,
-            "runs": runs, "summary": summary}
+    out = {"study": "sim", "N": args.N, "Q": args.Q, "L": args.L, "radius_m": args.radius,
+           "pose_source": "perception" if args.perception else "truth", "service_config": args.service_config,
+           "runs": runs, "summary": summary}
+    if args.controller != "learned":
+        out["controller"] = args.controller
+    return out
 
 
 def main(argv: list[str]) -> int:
@@ -135,6 +156,8 @@ def main(argv: list[str]) -> int:
     p.add_argument("--timeout", type=float, default=900.0, help="s per goal")
     p.add_argument("--service-config", help="ServiceConfig JSON for the service, e.g. "
                    '{"loop": {"rollout_precision": "float64"}} in a file')
+    p.add_argument("--controller", choices=("learned", "analytic"), default="learned",
+                   help="learned GP models (default) or the analytic model of each object's spec")
     p.add_argument("--store", default="runs/study-models")
     p.add_argument("--runs", default="runs/study")
     p.add_argument("--json", action="store_true")

@@ -21,7 +21,7 @@ from unopush.errors import EndpointError, ModelError, SafetyStop, UnoPushError
 from unopush.protocol import Goal, GoalResult
 from unopush.service.context import GoalContext
 from unopush.service.goal_config import goal_controller
-from unopush.service.models_phase import learn_models, load_models
+from unopush.service.models_phase import analytic_models, learn_models, load_models
 from unopush.service.records import RunRecord
 from unopush.service.references import build_reference, outside_workspace
 from unopush.service.reoptimiser import Reoptimiser
@@ -152,6 +152,8 @@ class GoalRun:
         src = self.goal.models
         if src.source == "model":
             return await load_models(self.ctx.store, src.name)
+        if src.source == "analytic":
+            return await analytic_models(src, self.ctx, self.controller)
         self.state = "exploring"
         return await learn_models(self.goal, self.ctx, self.controller, self.loop, ticker, rng)
 

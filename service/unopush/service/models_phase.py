@@ -1,7 +1,9 @@
-"""The model phase of a goal: load a stored model (transfer), or learn one by exploring and save it.
+"""The model phase of a goal: load a stored model (transfer), learn one by exploring and save it, or
+build the analytic model of the goal's object spec (the comparison controller).
 
 Everything heavy runs in worker threads: reading the store, rebuilding a stored model (its
-``from_dict`` refits every GP), the hyper-parameter optimisation and the save.
+``from_dict`` refits every GP), the hyper-parameter optimisation, the save and the analytic model's
+grid.
 """
 
 from __future__ import annotations
@@ -11,8 +13,10 @@ import time
 
 import numpy as np
 
+from unopush.core.analytic_model import AnalyticPushModel
 from unopush.core.gp import PushModels
-from unopush.protocol import Goal, ModelSummary
+from unopush.errors import ModelError, SpecError
+from unopush.protocol import AnalyticModelSource, Goal, ModelSummary
 from unopush.service.context import GoalContext
 from unopush.service.goal_config import GoalController
 from unopush.service.model_store import ModelStore
@@ -46,3 +50,25 @@ async def learn_models(goal: Goal, ctx: GoalContext, controller: GoalController,
             "source_goal": goal.goal_id}
     await asyncio.to_thread(ctx.store.save, src.save_as, models.to_dict(metadata=meta), summary)
     return models, src.save_as
+
+
+async def analytic_models(src: AnalyticModelSource, ctx: GoalContext,
+                          controller: GoalController) -> tuple[AnalyticPushModel, str]:
+    """The analytic model of ``src.spec`` for this goal's execution (push distance, virtual radius,
+    approach limit) and the endpoint's pusher (radius and height, the simulator's while the endpoint
+    has not described itself), and its name ``analytic:<object>``; ``ModelError`` for a bad spec."""
+    from unopush_sim.analytic import analytic_model_from_data  # spec parsing and the outline: no PyBullet
+
+    ex = controller.config.execution
+    options = {"push_distance_m": ex.push_distance_m, "virtual_radius_m": ex.virtual_radius_m,
+               "max_approach_m": ex.max_approach_m}
+    info = ctx.endpoint.info
+    if info is not None:
+        options.update(pusher_radius_m=info.pusher_radius_m, push_height_m=info.push_height_m)
+    try:
+        model = await asyncio.to_thread(analytic_model_from_data, dict(src.spec), **options)
+    except SpecError as exc:
+        raise ModelError(f"analytic model: models.spec.{exc}") from exc
+    except ValueError as exc:  # an outline or pressure the model cannot use
+        raise ModelError(f"analytic model: {exc}") from exc
+    return model, f"analytic:{model.metadata['object']}"
