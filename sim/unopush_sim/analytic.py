@@ -35,9 +35,8 @@ def _mesh_section(part: PartSpec, height_m: float) -> np.ndarray | None:
         hull = ConvexHull(v)
     except QhullError:
         return None
-    edges = {tuple(sorted((int(a), int(b)))) for tri in hull.simplices for a, b in ((tri[0], tri[1]),
-                                                                                     (tri[1], tri[2]),
-                                                                                     (tri[2], tri[0]))}
+    tri = hull.simplices
+    edges = np.unique(np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1), axis=0)
     points = []
     for a, b in edges:
         za, zb = v[a, 2] - height_m, v[b, 2] - height_m
