@@ -4,7 +4,7 @@ The model behind the MPC's ``RolloutModel`` interface when the object is known e
 comparison controller of docs/algorithm.md, "Analytic model"), after Lynch et al. 1992 and Hogan &
 Rodriguez 2016:
 
-* **Limit surface.** The table's friction on the support points r_i (weights w_i, sum 1) is
+* **Limit surface.** The table's friction on the support points r_i (weights w_i) is
   approximated by the ellipsoid ``(f/f_max)^2 + (m/m_max)^2 = 1`` about the centre of pressure c:
   ``f_max = mu sum w_i``, ``m_max = mu sum w_i |r_i - c|``. A wrench (f, m) on the object then
   moves it with the body twist at c proportional to ``(f, m / c_ls^2)``, ``c_ls = m_max / f_max``.
@@ -17,6 +17,7 @@ Rodriguez 2016:
   With ``mu_pusher > 0`` the motion cone decides: the contact sticks when the pusher's velocity lies
   between the contact-point velocities of the two friction-cone edges, and slides along the nearer
   edge otherwise.
+* **Gamma** interpolates that computation, made once on a grid of controls (``GridConfig``).
 * **Gamma^-1** is a numerical solve: the nearest of a grid of controls (alpha x beta) by motion
   (translation in m, rotation weighted by ``rotation_weight_m`` m/rad), then Gauss-Newton steps with
   the grid's Jacobian, keeping the control with the smallest residual.
