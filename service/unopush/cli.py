@@ -11,6 +11,7 @@ import sys
 from collections.abc import Callable
 
 Main = Callable[[list[str]], int]
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
 
 
 def _bench() -> Main:
@@ -97,8 +98,11 @@ COMMANDS: dict[str, tuple[Callable[[], Main], str]] = {
 
 
 def _usage() -> str:
-    lines = ["usage: unopush <command> [options]", "", "commands:"]
+    lines = ["usage: unopush <command> [options]   (unopush <command> --help for its options)", "", "commands:"]
     lines += [f"  {name:<8} {help_}" for name, (_, help_) in COMMANDS.items()]
+    lines += ["", "Commands that join a robot's Zenoh network take -e/--connect, -l/--listen, -m/--mode,",
+              "-c/--config FILE.json5, --cfg KEY:VALUE and --prefix, and read UNOPUSH_CONNECT, UNOPUSH_PREFIX",
+              "and ZENOH_CONFIG (command line > environment > config file > default; docs/client.md)."]
     return "\n".join(lines)
 
 
@@ -111,8 +115,12 @@ def main(argv: list[str] | None = None) -> int:
     if name not in COMMANDS:
         print(f"unopush: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
         return 2
-    command_main = COMMANDS[name][0]()
-    return int(command_main(rest) or 0)
+    try:
+        command_main = COMMANDS[name][0]()
+        return int(command_main(rest) or 0)
+    except KeyboardInterrupt:  # commands that run something cancel it themselves; none prints a traceback
+        print(f"unopush {name}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -12,10 +12,11 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from unopush.client.options import Parser, add_log_level, add_zenoh, prefix_of, zenoh_config
 from unopush.endpoint.process import serve_until_signal
-from unopush.errors import SpecError, TransportError
-from unopush.protocol import DEFAULT_PREFIX, Keys, SimReset, SimResetReply, TruthPose, decode
-from unopush.transport.session import DEFAULT_ENDPOINT, ZenohConfig, open_session
+from unopush.errors import ConfigError, SpecError, TransportError
+from unopush.protocol import Keys, SimReset, SimResetReply, TruthPose, decode
+from unopush.transport.session import open_session, set_process_options
 
 from unopush_sim import spec as specs
 from unopush_sim.config import CameraConfig, SceneConfig, SimConfig
@@ -24,15 +25,11 @@ EXIT_OK, EXIT_REFUSED, EXIT_NO_SIM = 0, 1, 3
 QUERY_TIMEOUT_S = 10.0
 
 
-def _common(ap: argparse.ArgumentParser) -> None:
-    ap.add_argument("--connect", default=DEFAULT_ENDPOINT, help="Zenoh router endpoint (default %(default)s)")
-    ap.add_argument("--prefix", default=DEFAULT_PREFIX, help="key prefix (default %(default)s)")
-
-
 def serve_parser() -> argparse.ArgumentParser:
     d = SimConfig()
-    ap = argparse.ArgumentParser(prog="unopush sim", description="PyBullet endpoint: Panda pusher, object, top camera.")
-    _common(ap)
+    ap = Parser(prog="unopush sim", description="PyBullet endpoint: Panda pusher, object, top camera.",
+                epilog="Scene clients: `unopush sim reset --help`, `unopush sim truth --help`.")
+    add_zenoh(ap)
     obj = ap.add_mutually_exclusive_group()
     obj.add_argument("--object", help=f"built-in object ({', '.join(specs.builtin_names())}), default X")
     obj.add_argument("--object-spec", help="object spec JSON file (docs/objects.md)")
@@ -61,7 +58,7 @@ def serve_parser() -> argparse.ArgumentParser:
     ap.add_argument("--command-timeout-s", type=float, default=d.command_timeout_s,
                     help="sim time without an accepted command while moving before a stop (0: off)")
     ap.add_argument("--arm-visible", action="store_true", help="draw the Panda in the camera image")
-    ap.add_argument("--log-level", default="WARNING")
+    add_log_level(ap, "WARNING")
     ap.set_defaults(mode="lockstep")
     return ap
 
@@ -70,8 +67,9 @@ def config_from_args(a: argparse.Namespace) -> SimConfig:
     d = SimConfig()
     cam = replace(CameraConfig(), width=a.camera_width, height=a.camera_height, encoding=a.encoding)
     scene = replace(SceneConfig(), camera=cam, arm_visible=a.arm_visible)
-    return replace(d, connect=a.connect, prefix=a.prefix, object=a.object_spec or a.object or d.object,
-                   pose=tuple(a.pose), seed=a.seed, mode=a.mode, tick_s=a.tick_s,
+    return replace(d, connect=",".join(zenoh_config(a).endpoints), prefix=prefix_of(a),
+                   object=a.object_spec or a.object or d.object, pose=tuple(a.pose), seed=a.seed, mode=a.mode,
+                   tick_s=a.tick_s,
                    lockstep_timeout_s=a.lockstep_timeout_s, lockstep_holder_timeout_s=a.lockstep_holder_timeout_s,
                    camera_hz=a.camera_hz, camera=not a.no_camera,
                    truth_as_pose=a.truth_as_pose, speed_limit_mps=a.speed_limit_mps,
@@ -80,9 +78,14 @@ def config_from_args(a: argparse.Namespace) -> SimConfig:
 
 def serve(argv: list[str]) -> int:
     a = serve_parser().parse_args(argv)
-    logging.basicConfig(level=a.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    logging.basicConfig(level=a.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s")
     if a.tick_s <= 0 or a.camera_width <= 0 or a.camera_height <= 0 or a.camera_hz <= 0:
         print("unopush sim: --tick-s, --camera-hz and the camera size must be positive", file=sys.stderr)
+        return 2
+    try:
+        zenoh_config(a).to_zenoh()  # refuse bad Zenoh options before PyBullet starts
+    except ConfigError as exc:
+        print(f"unopush sim: invalid Zenoh configuration: {exc}", file=sys.stderr)
         return 2
     cfg = config_from_args(a)
     try:
@@ -92,6 +95,7 @@ def serve(argv: list[str]) -> int:
         return 2
     from unopush_sim.endpoint import SimEndpoint  # PyBullet and Zenoh only when serving
 
+    set_process_options(zenoh_config(a))  # the endpoint's session takes every Zenoh option given here
     ep = SimEndpoint(cfg, spec)
     rc = serve_until_signal("sim", ep, f"READY sim {cfg.prefix}", lambda: ep.thread.is_alive())
     if rc != 0:
@@ -105,8 +109,8 @@ def serve(argv: list[str]) -> int:
 def _ask_sim(a: argparse.Namespace, key: str, payload: bytes | None) -> bytes | None:
     """The first reply of the simulator on ``key``, or None after printing why there is none."""
     try:
-        s = open_session(ZenohConfig(connect=a.connect))
-    except TransportError as exc:
+        s = open_session(zenoh_config(a))
+    except (ConfigError, TransportError) as exc:
         print(f"no simulator: {exc}")
         return None
     try:
@@ -120,8 +124,8 @@ def _ask_sim(a: argparse.Namespace, key: str, payload: bytes | None) -> bytes | 
 
 
 def reset_main(argv: list[str]) -> int:
-    ap = argparse.ArgumentParser(prog="unopush sim reset", description="reset the simulated scene")
-    _common(ap)
+    ap = Parser(prog="unopush sim reset", description="reset the simulated scene")
+    add_zenoh(ap)
     ap.add_argument("--object", required=True, help="built-in name or spec JSON file")
     ap.add_argument("--pose", nargs=3, type=float, metavar=("X", "Y", "THETA"))
     ap.add_argument("--seed", type=int)
@@ -138,7 +142,7 @@ def reset_main(argv: list[str]) -> int:
             print("refused: file: a spec must be a JSON object")
             return EXIT_REFUSED
         req = SimReset(spec=data, pose=a.pose, seed=a.seed)
-    raw = _ask_sim(a, Keys(a.prefix).sim_reset, req.to_bytes())
+    raw = _ask_sim(a, Keys(prefix_of(a)).sim_reset, req.to_bytes())
     if raw is None:
         return EXIT_NO_SIM
     rep = decode(SimResetReply, raw)
@@ -150,11 +154,11 @@ def reset_main(argv: list[str]) -> int:
 
 
 def truth_main(argv: list[str]) -> int:
-    ap = argparse.ArgumentParser(prog="unopush sim truth", description="print the ground-truth object pose")
-    _common(ap)
+    ap = Parser(prog="unopush sim truth", description="print the ground-truth object pose")
+    add_zenoh(ap)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
-    raw = _ask_sim(a, Keys(a.prefix).sim_truth, None)
+    raw = _ask_sim(a, Keys(prefix_of(a)).sim_truth, None)
     if raw is None:
         return EXIT_NO_SIM
     t = decode(TruthPose, raw)

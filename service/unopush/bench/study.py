@@ -1,5 +1,6 @@
-"""`unopush study synthetic [--json] [--objects X,B] [--settings 1,2,3,4] [--Q 50] [--L 20]
-[--seeds 0,1,2] [--N 10] [--max-ticks 6000] [--recovery 1]`: closed-loop precision study on the SYNTHETIC push world.
+"""`unopush study synthetic [--json] [--objects X,B] [--settings 1,2,3,4] [--samples 50] [--horizon 20]
+[--seeds 0,1,2] [--pushes 10] [--max-ticks 6000] [--recovery 1]`: closed-loop precision study on the
+SYNTHETIC push world.
 
 For every object, setting, Q, L and seed: explore N random pushes (Alg. 2) on the learning object,
 then track the circle r = 0.15 m (4 mm waypoints) anchored at the target object's start pose with
@@ -11,13 +12,15 @@ the default execution and MPC settings (only Q and L changed). The paper's setti
 
 (On X itself #1 = #3 and #2 = #4 up to the random streams.) Every run reports whether it completed,
 the failure reason, MAE / max error (mm) of the whole path against the reference, ticks and pushes.
-``--Q`` and ``--L`` accept comma lists. The last stdout line is one JSON object
-``{"study": "synthetic", "runs": [...], "summary": {...}}`` whose summary holds, per (object,
-setting, Q, L), the completion rate and the medians of MAE, ticks and pushes.
+``--samples`` (Q) and ``--horizon`` (L) accept comma lists (the older ``--Q``, ``--L`` and ``--N``
+still work). The last stdout line is one JSON object ``{"study": "synthetic", "runs": [...],
+"summary": {...}}`` whose summary holds, per (object, setting, Q, L), the completion rate and the
+medians of MAE, ticks and pushes.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import time
@@ -88,10 +91,6 @@ def _ints(s: str) -> list[int]:
     return [int(v) for v in s.split(",") if v]
 
 
-def _arg(argv: list[str], name: str, default: str) -> str:
-    return argv[argv.index(name) + 1] if name in argv and argv.index(name) + 1 < len(argv) else default
-
-
 def run_study(objects: list[str], settings: list[int], Qs: list[int], Ls: list[int], seeds: list[int],
               n: int = 10, max_ticks: int = 6000, mpc: MPCConfig | None = None,
               exec_cfg: ExecutionConfig | None = None, log=None, tracker_cfg: TrackerConfig | None = None) -> dict:
@@ -130,48 +129,70 @@ def run_study(objects: list[str], settings: list[int], Qs: list[int], Ls: list[i
     return {"study": "synthetic", "runs": runs, "summary": out}
 
 
+def _synthetic_parser() -> argparse.ArgumentParser:
+    from unopush.client.options import Parser, add_alias
+
+    d = TrackerConfig()
+    p = Parser(prog="unopush study synthetic", description=__doc__,
+               formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--json", action="store_true", help="only the JSON object (no runs on stderr)")
+    p.add_argument("--objects", default="X,B", help=f"comma list of {','.join(OBJECTS)} (default X,B)")
+    p.add_argument("--settings", type=_ints, default="1,2,3,4", help="comma list of 1..4 (default 1,2,3,4)")
+    p.add_argument("--samples", type=_ints, default="50", help="MPC rollouts Q, comma list (default 50)")
+    add_alias(p, "--Q", dest="samples", type=_ints)
+    p.add_argument("--horizon", type=_ints, default="20", help="MPC horizon L, comma list (default 20)")
+    add_alias(p, "--L", dest="horizon", type=_ints)
+    p.add_argument("--seeds", type=_ints, default="0,1,2", help="comma list (default 0,1,2)")
+    p.add_argument("--pushes", type=int, default=10, help="random pushes N to learn from (default 10)")
+    add_alias(p, "--N", dest="pushes", type=int)
+    p.add_argument("--max-ticks", type=int, default=6000)
+    p.add_argument("--epsilon", type=float, default=d.update_epsilon, help="online update threshold")
+    p.add_argument("--forget-after", type=int, default=d.forget_after)
+    p.add_argument("--forget-radius-rad", type=float, default=d.forget_radius)
+    add_alias(p, "--forget-radius", dest="forget_radius_rad", type=float)
+    p.add_argument("--far-lookahead", type=int, default=d.far_lookahead)
+    p.add_argument("--far-error-m", type=float, default=d.far_error_m)
+    add_alias(p, "--far-error", dest="far_error_m", type=float)
+    p.add_argument("--recovery", type=int, default=d.recovery_controls, help="recovery controls")
+    return p
+
+
+def _usage() -> str:
+    return ("usage: unopush study {sim,synthetic} [options]\n\n"
+            "  sim        the transfer study on the PyBullet simulation, through the service\n"
+            "  synthetic  the closed-loop study on the synthetic push world (no processes)\n\n"
+            "unopush study <name> --help shows its options.")
+
+
 def main(argv: list[str]) -> int:
+    if argv and argv[0] in ("-h", "--help"):
+        print(_usage())
+        return 0
     if argv and argv[0] == "sim":
         from unopush.bench import study_sim
 
         return study_sim.main(argv[1:])
     if not argv or argv[0] != "synthetic":
-        print("usage: unopush study sim [--help] | "
-              "unopush study synthetic [--json] [--objects X,B] [--settings 1,2,3,4] [--Q 50] "
-              "[--L 20] [--seeds 0,1,2] [--N 10] [--max-ticks 6000]", file=sys.stderr)
+        print(_usage(), file=sys.stderr)
         return 2
-    argv = argv[1:]
-    objects = [o for o in _arg(argv, "--objects", "X,B").split(",") if o]
+    p = _synthetic_parser()
+    a = p.parse_args(argv[1:])
+    objects = [o for o in a.objects.split(",") if o]
     bad = [o for o in objects if o not in OBJECTS]
     if bad:
-        print(f"unknown objects {bad} (have {','.join(OBJECTS)})", file=sys.stderr)
-        return 2
-    settings = _ints(_arg(argv, "--settings", "1,2,3,4"))
-    if any(s not in SETTINGS for s in settings):
-        print("settings are 1..4", file=sys.stderr)
-        return 2
-    quiet = "--json" in argv
+        p.error(f"unknown objects {bad} (have {','.join(OBJECTS)})")
+    if any(s not in SETTINGS for s in a.settings):
+        p.error("settings are 1..4")
 
     def log(rec):
-        if not quiet:
+        if not a.json:
             print(rec, file=sys.stderr)
 
-    res = run_study(objects, settings, _ints(_arg(argv, "--Q", "50")), _ints(_arg(argv, "--L", "20")),
-                    _ints(_arg(argv, "--seeds", "0,1,2")), int(_arg(argv, "--N", "10")),
-                    int(_arg(argv, "--max-ticks", "6000")), log=log,
-                    tracker_cfg=replace(TrackerConfig(),
-                                        update_epsilon=float(_arg(argv, "--epsilon", "nan"))
-                                        if "--epsilon" in argv else TrackerConfig().update_epsilon,
-                                        forget_after=int(_arg(argv, "--forget-after",
-                                                              str(TrackerConfig().forget_after))),
-                                        forget_radius=float(_arg(argv, "--forget-radius",
-                                                                 str(TrackerConfig().forget_radius))),
-                                        far_lookahead=int(_arg(argv, "--far-lookahead",
-                                                               str(TrackerConfig().far_lookahead))),
-                                        far_error_m=float(_arg(argv, "--far-error",
-                                                               str(TrackerConfig().far_error_m))),
-                                        recovery_controls=int(_arg(argv, "--recovery",
-                                                                   str(TrackerConfig().recovery_controls)))))
+    tracker_cfg = replace(TrackerConfig(), update_epsilon=a.epsilon, forget_after=a.forget_after,
+                          forget_radius=a.forget_radius_rad, far_lookahead=a.far_lookahead, far_error_m=a.far_error_m,
+                          recovery_controls=a.recovery)
+    res = run_study(objects, a.settings, a.samples, a.horizon, a.seeds, a.pushes, a.max_ticks, log=log,
+                    tracker_cfg=tracker_cfg)
     print(json.dumps(res))
     return 0
 

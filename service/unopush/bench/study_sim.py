@@ -1,5 +1,5 @@
-"""`unopush study sim [--json] [--objects A,B,C,D] [--settings 1,2,3,4] [--N 10] [--Q 50] [--L 20]
-[--perception] [--radius 0.15] [--service-config FILE]`: the paper's transfer study on the PyBullet
+"""`unopush study sim [--json] [--objects A,B,C,D] [--settings 1,2,3,4] [--pushes 10] [--samples 50]
+[--horizon 20] [--perception] [--radius-m 0.15] [--service-config FILE]`: the paper's transfer study on the PyBullet
 simulation, end to end.
 
 Starts the whole stack (router, lockstep sim, service; the perception sidecar with ``--perception``,
@@ -106,29 +106,44 @@ def run(args) -> dict:
             "runs": runs, "summary": summary}
 
 
-def main(argv: list[str]) -> int:
-    p = argparse.ArgumentParser(prog="unopush study sim", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+def _parser() -> argparse.ArgumentParser:
+    from unopush.client.options import LOG_LEVELS, Parser, add_alias
+
+    p = Parser(prog="unopush study sim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--objects", default="A,B,C,D", type=lambda s: [o for o in s.split(",") if o])
     p.add_argument("--settings", default="1,2,3,4", type=lambda s: [int(v) for v in s.split(",") if v])
-    p.add_argument("--N", type=int, default=10, help="random pushes to learn from (default 10)")
-    p.add_argument("--Q", type=int, default=50)
-    p.add_argument("--L", type=int, default=20)
+    p.add_argument("--pushes", dest="N", type=int, default=10, help="random pushes N to learn from (default 10)")
+    add_alias(p, "--N", dest="N", type=int)
+    p.add_argument("--samples", dest="Q", type=int, default=50, help="MPC rollouts Q (default 50)")
+    add_alias(p, "--Q", dest="Q", type=int)
+    p.add_argument("--horizon", dest="L", type=int, default=20, help="MPC horizon L (default 20)")
+    add_alias(p, "--L", dest="L", type=int)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--radius", type=float, default=0.15)
+    p.add_argument("--radius-m", dest="radius", type=float, default=0.15, help="circle radius (default 0.15 m)")
+    add_alias(p, "--radius", dest="radius", type=float)
     p.add_argument("--perception", action="store_true", help="poses from the C++ sidecar on rendered frames")
-    p.add_argument("--timeout", type=float, default=900.0, help="s per goal")
+    p.add_argument("--timeout-s", dest="timeout", type=float, default=900.0, help="per goal (default 900 s)")
+    add_alias(p, "--timeout", dest="timeout", type=float)
     p.add_argument("--service-config", help="ServiceConfig JSON for the service, e.g. "
                    '{"loop": {"rollout_precision": "float64"}} in a file')
     p.add_argument("--store", default="runs/study-models")
     p.add_argument("--runs", default="runs/study")
     p.add_argument("--json", action="store_true")
-    p.add_argument("-v", "--verbose", action="store_true", help="echo the children's logs")
+    p.add_argument("--log-level", type=str.upper, choices=LOG_LEVELS, default="WARNING",
+                   help="INFO or DEBUG echo the children's logs (default WARNING: quiet)")
+    p.add_argument("-v", "--verbose", dest="log_level", action="store_const", const="DEBUG",
+                   help="the same as --log-level DEBUG")
+    return p
+
+
+def main(argv: list[str]) -> int:
+    p = _parser()
     args = p.parse_args(argv)
     if any(s not in SETTINGS for s in args.settings):
         p.error("settings are 1..4")
     from pathlib import Path
 
+    args.verbose = args.log_level in ("DEBUG", "INFO")
     args.store, args.runs = Path(args.store), Path(args.runs)
     print(json.dumps(run(args)))
     return 0

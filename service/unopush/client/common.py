@@ -1,71 +1,108 @@
-"""What every client command shares: --connect/--prefix/--json, a session, exit codes, printing."""
+"""What every client command shares: the options, exit codes, printing results and errors.
+
+Plain output: the result on stdout, feedback and ``error: ...`` on stderr. With ``--json``: the
+last stdout line is one JSON object, the result or an error ``{"error": "...", "code": "..."}``
+(codes below); feedback goes to stderr as JSON lines (see ``unopush.client.progress``).
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from typing import Any
 
-from unopush.protocol import DEFAULT_PREFIX, ErrorReply, Keys
-from unopush.transport.session import DEFAULT_ENDPOINT, ZenohConfig, open_session
+from unopush.client.api import UnoPushClient, client_from_args
+from unopush.client.options import Parser, add_zenoh
+from unopush.errors import (
+    ConfigError,
+    GoalNotActive,
+    GoalRejected,
+    GoalTimeout,
+    NoAnswer,
+    ProtocolError,
+    ServiceRefused,
+    TransportError,
+    UnoPushError,
+)
 
 EXIT_OK = 0
 EXIT_FAILED = 1        # the request was refused, or the goal did not succeed
-EXIT_USAGE = 2         # bad arguments (argparse's own code)
+EXIT_USAGE = 2         # bad arguments or configuration (argparse's own code)
 EXIT_UNREACHABLE = 3   # no router, or nothing answered
+EXIT_INTERRUPTED = 130  # Ctrl-C (128 + SIGINT), after cancelling what was running
+
+# error class -> (the "code" of a JSON error, exit code); the first match wins
+ERRORS: tuple[tuple[type[UnoPushError], str, int], ...] = (
+    (ConfigError, "config", EXIT_USAGE),
+    (GoalRejected, "rejected", EXIT_FAILED),
+    (GoalNotActive, "not_active", EXIT_FAILED),
+    (GoalTimeout, "timeout", EXIT_UNREACHABLE),
+    (ServiceRefused, "refused", EXIT_FAILED),
+    (NoAnswer, "no_answer", EXIT_UNREACHABLE),
+    (TransportError, "unreachable", EXIT_UNREACHABLE),
+    (ProtocolError, "protocol", EXIT_FAILED),
+    (UnoPushError, "error", EXIT_FAILED),
+)
 
 
 def add_common(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    p.add_argument("--connect", default=DEFAULT_ENDPOINT, help=f"Zenoh router endpoint (default {DEFAULT_ENDPOINT})")
-    p.add_argument("--prefix", default=DEFAULT_PREFIX, help=f"robot key prefix (default {DEFAULT_PREFIX})")
-    p.add_argument("--json", action="store_true", help="print machine-readable JSON (last line)")
+    add_zenoh(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object (result or error) as the last line")
     return p
 
 
-def parser(prog: str, description: str | None) -> argparse.ArgumentParser:
-    return add_common(argparse.ArgumentParser(prog=prog, description=description))
+def parser(prog: str, description: str | None) -> Parser:
+    return add_common(Parser(prog=prog, description=description,  # type: ignore[return-value]
+                             formatter_class=argparse.RawDescriptionHelpFormatter))
 
 
-class Client:
+class Output:
+    """Printing a result or an error, plain or as JSON."""
+
+    def __init__(self, as_json: bool):
+        self.as_json = as_json
+
+    def result(self, human: str, data: dict[str, Any]) -> None:
+        print(json.dumps(data) if self.as_json else human, flush=True)
+
+    def error(self, message: str, code: str, exit_code: int = EXIT_FAILED, **extra: Any) -> int:
+        if self.as_json:
+            print(json.dumps({"error": message, "code": code, **extra}), flush=True)
+        else:
+            print(f"error: {message}", file=sys.stderr, flush=True)
+        return exit_code
+
+    def exception(self, exc: UnoPushError) -> int:
+        """The error line of one of our errors, with its exit code."""
+        code, exit_code = next((c, e) for cls, c, e in ERRORS if isinstance(exc, cls))
+        extra: dict[str, Any] = {}
+        if isinstance(exc, GoalRejected):  # the service's own code: busy, invalid, unknown_model, ...
+            code, extra = exc.code, {"goal_id": exc.goal_id, "status": "rejected", "reason": exc.reason}
+        elif isinstance(exc, GoalTimeout | GoalNotActive):
+            extra = {"goal_id": exc.goal_id}
+        return self.error(str(exc), code, exit_code, **extra)
+
+
+def run_client(args: argparse.Namespace, body: Callable[[UnoPushClient, Output], int]) -> int:
+    """Open a client with the parsed options, run ``body``, turn our errors into their exit codes."""
+    out = Output(getattr(args, "json", False))
+    try:
+        with client_from_args(args) as client:
+            return body(client, out)
+    except UnoPushError as exc:
+        return out.exception(exc)
+
+
+class Client(UnoPushClient):
+    """An open UnoPushClient built from parsed options (``connect``/``prefix``, as the studies build them)."""
+
     def __init__(self, args: argparse.Namespace):
+        base = client_from_args(args)
+        super().__init__(prefix=base.prefix, zenoh_options=base.zenoh, client_id=base.client_id)
         self.args = args
-        self.keys = Keys(args.prefix)
-        self.session = open_session(ZenohConfig(connect=args.connect))
+        self.open()
 
     def get(self, key: str, payload: bytes | None = None, timeout_s: float = 3.0) -> list[bytes]:
-        from unopush.transport.aio import get_blocking
-
-        return get_blocking(self.session, key, payload, timeout_s)
-
-    def close(self) -> None:
-        self.session.close()
-
-    def __enter__(self) -> Client:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-
-def error_of(raw: bytes) -> str | None:
-    """The error text if a reply is an ErrorReply, else None."""
-    try:
-        obj = json.loads(raw)
-    except ValueError:
-        return "reply is not JSON"
-    if isinstance(obj, dict) and "error" in obj and set(obj) <= set(ErrorReply.model_fields) | {"schema"}:
-        return str(obj["error"])
-    return None
-
-
-def emit(args: argparse.Namespace, human: str, data: dict[str, Any]) -> None:
-    if args.json:
-        print(json.dumps(data))
-    else:
-        print(human)
-
-
-def fail(message: str, code: int = EXIT_FAILED) -> int:
-    print(f"error: {message}", file=sys.stderr)
-    return code
+        return self.query(key, payload, timeout_s)

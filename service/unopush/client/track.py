@@ -1,66 +1,82 @@
-"""`unopush track circle|square|letter|waypoints ...`: submit a tracking goal, show progress, print the result."""
+"""`unopush track circle|square|letter|waypoints ...`: submit a tracking goal, show progress, print the result.
+
+Ctrl-C cancels the goal and exits 130. Exit codes: 0 succeeded, 1 rejected or not succeeded,
+2 bad arguments, 3 no router / no service / no result in time, 130 interrupted.
+"""
 
 from __future__ import annotations
 
 import argparse
-import sys
 
-from unopush.client.common import EXIT_UNREACHABLE, Client, add_common, fail
-from unopush.client.goals import new_goal_id, run_goal
+from unopush.client.common import EXIT_USAGE, Output, add_common, run_client
+from unopush.client.goals import tracking_goal
+from unopush.client.options import Parser, add_alias
+from unopush.client.run_goal import run_goal
 from unopush.core.trajectories import waypoints_from_csv_text
-from unopush.errors import TransportError, UnoPushError
+from unopush.errors import UnoPushError
+from unopush.protocol import Goal
 
 
-def build_parser():
-    p = argparse.ArgumentParser(prog="unopush track", description=__doc__)
-    sub = p.add_subparsers(dest="kind", required=True)
-    circle = sub.add_parser("circle")
-    circle.add_argument("--radius", type=float, default=0.15, help="m (default 0.15)")
+def build_parser() -> Parser:
+    p = Parser(prog="unopush track", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="kind", required=True, metavar="{circle,square,letter,waypoints}")
+    circle = sub.add_parser("circle", help="a circle anchored at the object")
+    circle.add_argument("--radius-m", type=float, default=0.15, help="m (default 0.15)")
+    add_alias(circle, "--radius", dest="radius_m", type=float)
     circle.add_argument("--clockwise", action="store_true")
-    square = sub.add_parser("square")
-    square.add_argument("--side", type=float, default=0.2, help="m (default 0.2)")
-    letter = sub.add_parser("letter")
+    square = sub.add_parser("square", help="a square anchored at the object")
+    square.add_argument("--side-m", type=float, default=0.2, help="m (default 0.2)")
+    add_alias(square, "--side", dest="side_m", type=float)
+    letter = sub.add_parser("letter", help="one of the letters R, I, C, E")
     letter.add_argument("letter", choices=["R", "I", "C", "E"])
-    letter.add_argument("--height", type=float, default=0.2, help="m (default 0.2)")
-    wp = sub.add_parser("waypoints")
+    letter.add_argument("--height-m", type=float, default=0.2, help="m (default 0.2)")
+    add_alias(letter, "--height", dest="height_m", type=float)
+    wp = sub.add_parser("waypoints", help="waypoints from a CSV file")
     wp.add_argument("--file", required=True, help="CSV of x,y[,theta] in metres")
     wp.add_argument("--relative", action="store_true", help="anchor at the object's pose instead of the table")
     for s in (circle, square, letter, wp):
-        add_common(s)
-        src = s.add_mutually_exclusive_group()
-        src.add_argument("--model", help="transfer this stored model")
-        src.add_argument("--learn", type=int, metavar="N", help="learn from N random pushes first (default 10)")
-        s.add_argument("--save-as", help="store the learned model under this name")
-        s.add_argument("--no-update", action="store_true", help="no online model update")
-        s.add_argument("--L", type=int, default=20, help="MPC horizon (default 20)")
-        s.add_argument("--Q", type=int, default=50, help="MPC rollouts (default 50; 0 = greedy)")
-        s.add_argument("--seed", type=int, default=0)
-        s.add_argument("--speed", type=float, default=0.05, help="pushing speed m/s (default 0.05)")
-        s.add_argument("--timeout", type=float, default=900.0, help="s to wait for the result")
-        s.add_argument("--goal-id", default=None)
+        _add_goal_options(s)
     return p
 
 
-def goal_from_args(args) -> dict:
+def _add_goal_options(s: argparse.ArgumentParser) -> None:
+    add_common(s)
+    src = s.add_mutually_exclusive_group()
+    src.add_argument("--model", help="transfer this stored model")
+    src.add_argument("--learn", type=int, metavar="PUSHES",
+                     help="learn from this many random pushes first (the default, with 10)")
+    s.add_argument("--save-as", help="store the learned model under this name")
+    s.add_argument("--no-update", action="store_true", help="no online model update")
+    s.add_argument("--horizon", type=int, default=20, help="MPC horizon L (default 20)")
+    add_alias(s, "--L", dest="horizon", type=int)
+    s.add_argument("--samples", type=int, default=50, help="MPC rollouts Q (default 50; 0 = greedy)")
+    add_alias(s, "--Q", dest="samples", type=int)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--speed-mps", type=float, default=0.05, help="pushing speed m/s (default 0.05)")
+    add_alias(s, "--speed", dest="speed_mps", type=float)
+    s.add_argument("--timeout-s", type=float, default=900.0, help="how long to wait for the result (default 900 s)")
+    add_alias(s, "--timeout", dest="timeout_s", type=float)
+    s.add_argument("--goal-id", default=None)
+    s.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+
+
+def reference_of(args: argparse.Namespace) -> dict:
     if args.kind == "circle":
-        ref = {"kind": "circle", "radius_m": args.radius, "clockwise": args.clockwise}
-    elif args.kind == "square":
-        ref = {"kind": "square", "side_m": args.side}
-    elif args.kind == "letter":
-        ref = {"kind": "letter", "letter": args.letter, "height_m": args.height}
-    else:
-        with open(args.file) as f:
-            ref = {"kind": "waypoints", "points": waypoints_from_csv_text(f.read()).points[:, :2].tolist()}
-    models = ({"source": "model", "name": args.model} if args.model else
-              {"source": "learn", "pushes": args.learn or 10})
-    if args.save_as:
-        models["save_as"] = args.save_as
-    goal = {"schema": 1, "goal_id": args.goal_id or new_goal_id(), "client_id": "cli", "reference": ref,
-            "models": models, "online_update": not args.no_update,
-            "mpc": {"horizon": args.L, "samples": args.Q, "seed": args.seed}, "speed_mps": args.speed}
-    if args.kind == "waypoints" and args.relative:
-        goal["anchor"] = "object"
-    return goal
+        return {"kind": "circle", "radius_m": args.radius_m, "clockwise": args.clockwise}
+    if args.kind == "square":
+        return {"kind": "square", "side_m": args.side_m}
+    if args.kind == "letter":
+        return {"kind": "letter", "letter": args.letter, "height_m": args.height_m}
+    with open(args.file) as f:
+        return {"kind": "waypoints", "points": waypoints_from_csv_text(f.read()).points[:, :2].tolist()}
+
+
+def goal_from_args(args: argparse.Namespace) -> Goal:
+    return tracking_goal(reference_of(args), model=args.model, learn_pushes=args.learn or 10, save_as=args.save_as,
+                         online_update=not args.no_update, horizon=args.horizon, samples=args.samples,
+                         seed=args.seed, speed_mps=args.speed_mps,
+                         anchor="object" if args.kind == "waypoints" and args.relative else None,
+                         goal_id=args.goal_id, client_id="cli")
 
 
 def main(argv: list[str]) -> int:
@@ -68,11 +84,6 @@ def main(argv: list[str]) -> int:
     try:
         goal = goal_from_args(args)
     except (OSError, UnoPushError, ValueError) as exc:
-        return fail(str(exc), 2)
-    try:
-        with Client(args) as client:
-            code = run_goal(client, goal, timeout_s=args.timeout, quiet=False)
-    except TransportError as exc:
-        return fail(str(exc), EXIT_UNREACHABLE)
-    sys.stderr.write("\n")
-    return code
+        return Output(args.json).error(f"invalid goal: {exc}", "invalid", EXIT_USAGE)
+    return run_client(args, lambda client, out: run_goal(client, goal, out, timeout_s=args.timeout_s,
+                                                         quiet=args.quiet))

@@ -1,4 +1,8 @@
-"""`unopush serve`: the long-running control service."""
+"""`unopush serve`: the long-running control service.
+
+Settings come from the defaults, then ``--service-config FILE``, then the environment
+(``UNOPUSH_CONNECT``, ``UNOPUSH_PREFIX``, ``ZENOH_CONFIG``), then the command line. ``-c/--config``
+names a Zenoh config file; an older ``--config service.json`` is still read as ``--service-config``."""
 
 from __future__ import annotations
 
@@ -6,40 +10,62 @@ import argparse
 import asyncio
 import logging
 import signal
+from collections.abc import Mapping
+from dataclasses import fields
 
+from unopush.client.options import Parser, add_log_level, add_zenoh, component_config, prefix_of, zenoh_config
 from unopush.errors import UnoPushError
 from unopush.service.app import ControlService
-from unopush.service.config import load_config
+from unopush.service.config import ServiceConfig, load_config
 from unopush.transport.aio import AsyncZenoh
-from unopush.transport.session import open_session
+from unopush.transport.session import ZenohConfig, open_session
 
 log = logging.getLogger("unopush.service")
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="unopush serve", description=__doc__)
-    p.add_argument("--config", help="JSON config file (see deploy/service.json)")
-    p.add_argument("--connect", help="Zenoh endpoint of the router, e.g. tcp/127.0.0.1:7447")
-    p.add_argument("--prefix", help="key prefix of the robot, e.g. uno/panda")
+    p = Parser(prog="unopush serve", description=__doc__)
+    p.add_argument("--service-config", metavar="FILE", help="ServiceConfig JSON file (see deploy/service.json)")
+    add_zenoh(p)
     p.add_argument("--lockstep", action="store_true", help="pace the loop by the simulator's clock")
     p.add_argument("--store", help="directory of the model store")
     p.add_argument("--runs", help="directory of run records")
-    p.add_argument("-v", "--verbose", action="store_true")
-    return p.parse_args(argv)
+    add_log_level(p, "INFO")
+    args = p.parse_args(argv)
+    service_fields = {f.name for f in fields(ServiceConfig)}
+    args.zenoh_config, args.service_config = component_config(args.zenoh_config, args.service_config, service_fields,
+                                                              "--service-config")
+    return args
 
 
-def overrides(args: argparse.Namespace) -> dict:
+def overrides(args: argparse.Namespace, environ: Mapping[str, str] | None = None) -> dict:
+    """The command line and the environment over the config file: only what they set."""
     out: dict = {}
-    if args.connect:
-        out["zenoh"] = {"connect": args.connect}
-    if args.prefix:
-        out["prefix"] = args.prefix
+    zenoh = zenoh_options(zenoh_config(args, environ))
+    if zenoh:
+        out["zenoh"] = zenoh
+    if prefix := prefix_of(args, environ, default=None):
+        out["prefix"] = prefix
     if args.lockstep:
         out["loop"] = {"clock": "lockstep"}
     if args.store:
         out["store_dir"] = args.store
     if args.runs:
         out["runs_dir"] = args.runs
+    return out
+
+
+def zenoh_options(config: ZenohConfig) -> dict:
+    """The options a ZenohConfig sets, as a ``zenoh`` section of the service config."""
+    out: dict = {}
+    if config.connect is not None:
+        out["connect"] = list(config.connect)
+    for name in ("listen", "cfg"):
+        if getattr(config, name):
+            out[name] = list(getattr(config, name))
+    for name in ("mode", "config_file"):
+        if getattr(config, name) is not None:
+            out[name] = getattr(config, name)
     return out
 
 
@@ -53,7 +79,7 @@ async def serve(config) -> None:
     service = ControlService(az, config)
     service.declare()
     heartbeat = asyncio.create_task(service.heartbeat())
-    log.info("service up on %s prefix %s (%s clock)", config.zenoh.connect, config.prefix, config.loop.clock)
+    log.info("service up on %s prefix %s (%s clock)", config.zenoh.describe(), config.prefix, config.loop.clock)
     print(f"READY service {config.prefix}", flush=True)
     await stop.wait()
     log.info("shutting down")
@@ -65,10 +91,9 @@ async def serve(config) -> None:
 
 def main(argv: list[str]) -> int:
     args = parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="%(asctime)s service %(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(level=args.log_level, format="%(asctime)s service %(levelname)s %(name)s: %(message)s")
     try:
-        config = load_config(args.config, overrides(args))
+        config = load_config(args.service_config, overrides(args))
         asyncio.run(serve(config))
     except UnoPushError as exc:
         log.error("%s", exc)

@@ -130,7 +130,7 @@ class Stack:
             if c.lockstep and c.franka_host is None:
                 serve.append("--lockstep")
             if c.service_config is not None:
-                serve += ["--config", str(c.service_config)]
+                serve += ["--service-config", str(c.service_config)]
             self._start("service", serve)
         except BaseException:
             self.stop()
@@ -143,7 +143,7 @@ class Stack:
         c = self.config
         argv = [*UNOPUSH, "franka", "--host", str(c.franka_host), *common]
         if c.franka_config is not None:
-            argv += ["--config", str(c.franka_config)]
+            argv += ["--franka-config", str(c.franka_config)]
         self._start("franka", argv)
 
     def _start_sim(self, common: list[str]) -> None:

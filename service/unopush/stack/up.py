@@ -6,19 +6,23 @@ is not started here: run it next to the stack."""
 
 from __future__ import annotations
 
-import argparse
+import os
 import signal
 import threading
 from pathlib import Path
 
+from unopush.client.options import ENV_CONNECT, ENV_PREFIX, Parser, prefix_of
 from unopush.errors import UnoPushError
+from unopush.protocol import DEFAULT_PREFIX
 from unopush.stack.supervisor import Stack, StackConfig
+from unopush.transport.session import DEFAULT_ENDPOINT
 
 
 def main(argv: list[str]) -> int:
-    p = argparse.ArgumentParser(prog="unopush up", description=__doc__)
-    p.add_argument("--listen", default="tcp/127.0.0.1:7447", help="router endpoint")
-    p.add_argument("--prefix", default="uno/panda")
+    p = Parser(prog="unopush up", description=__doc__)
+    p.add_argument("-l", "--listen", help=f"the router's endpoint, where every child connects (${ENV_CONNECT}; "
+                   f"default {DEFAULT_ENDPOINT})")
+    p.add_argument("--prefix", help=f"robot key prefix (${ENV_PREFIX}; default {DEFAULT_PREFIX})")
     p.add_argument("--sim", action="store_true", default=True, help="PyBullet endpoint (the default)")
     p.add_argument("--franka", metavar="HOST", help="the Franka bridge for the robot at HOST instead of the sim")
     p.add_argument("--franka-config", help="FrankaConfig JSON file (docs/franka.md)")
@@ -30,7 +34,8 @@ def main(argv: list[str]) -> int:
     p.add_argument("--store", default="models")
     p.add_argument("--runs", default="runs")
     args = p.parse_args(argv)
-    config = StackConfig(listen=args.listen, prefix=args.prefix, lockstep=args.lockstep, object=args.object,
+    listen = args.listen or os.environ.get(ENV_CONNECT) or DEFAULT_ENDPOINT
+    config = StackConfig(listen=listen, prefix=prefix_of(args), lockstep=args.lockstep, object=args.object,
                          perception=False if args.truth_as_pose else None, store_dir=Path(args.store),
                          runs_dir=Path(args.runs), franka_host=args.franka,
                          franka_config=Path(args.franka_config) if args.franka_config else None)
@@ -40,7 +45,7 @@ def main(argv: list[str]) -> int:
     stack = Stack(config)
     try:
         stack.start()
-        print(f"READY up {stack.endpoint} {args.prefix} (Ctrl-C stops everything)", flush=True)
+        print(f"READY up {stack.endpoint} {config.prefix} (Ctrl-C stops everything)", flush=True)
         while not stop.wait(0.5):
             dead = [c.name for c in stack.children if c.proc.poll() is not None]
             if dead:

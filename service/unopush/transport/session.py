@@ -1,79 +1,208 @@
-"""Opening Zenoh sessions the way every UNO Push process does.
+"""Opening Zenoh sessions the way every UNO Push process does: the one place a Zenoh config is built.
 
-Clients connect to one router with multicast scouting off (deterministic, works in sandboxes) and a
-short link lease so a frozen peer is noticed within about a second. Zenoh errors are translated into
-:class:`~unopush.errors.TransportError` here, at the boundary.
+Without a Zenoh config file, a session is a client of one router (``tcp/127.0.0.1:7447``) with
+multicast scouting off (deterministic, works in sandboxes) and a short link lease so a frozen peer is
+noticed within about a second. A config file (``-c/--config`` or ``ZENOH_CONFIG``) replaces these
+defaults, as it does for zenohd; the explicit options (endpoints, mode, ``--cfg KEY:VALUE``) always go
+on top of it. How the command line and the environment fill a :class:`ZenohConfig` is in
+``unopush.client.options``.
+
+Zenoh's errors carry Rust source paths and debug dumps; they are translated here, at the boundary,
+into :class:`~unopush.errors.ConfigError` (a setting Zenoh refuses) and
+:class:`~unopush.errors.TransportError` (nothing to connect to) with short messages.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import socket
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import zenoh
 
-from unopush.errors import TransportError
+from unopush.errors import ConfigError, TransportError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 LINK_LEASE_MS = 1000  # a frozen peer is seen as gone after ~0.75 s (measured on this machine)
+MODES = ("peer", "client", "router")
+DEFAULT_MODE = "client"
+
+Endpoints = tuple[str, ...]
 
 
 @dataclass(frozen=True)
 class ZenohConfig:
-    """Where and how to reach Zenoh. ``connect`` is a Zenoh endpoint such as ``tcp/127.0.0.1:7447``."""
+    """Where and how to reach Zenoh; ``None`` / ``()`` mean "not set" (the defaults or the config file apply).
 
-    connect: str = DEFAULT_ENDPOINT
-    mode: str = "client"
-    link_lease_ms: int = LINK_LEASE_MS
+    ``connect`` takes one endpoint such as ``tcp/127.0.0.1:7447``, a comma-separated list or a
+    tuple; it is kept as a tuple. ``cfg`` holds zenohd-style ``KEY:VALUE`` inserts (JSON5 values),
+    applied last, in order.
+    """
+
+    connect: str | Endpoints | None = None
+    listen: Endpoints = ()
+    mode: str | None = None
+    config_file: str | None = None
+    cfg: tuple[str, ...] = ()
+    link_lease_ms: int | None = None
     user: str | None = None
     password: str | None = None
 
+    def __post_init__(self) -> None:
+        if self.connect is not None:  # "" or () mean "not set", like None
+            object.__setattr__(self, "connect", split_endpoints(self.connect) or None)
+        object.__setattr__(self, "listen", split_endpoints(self.listen))
+        object.__setattr__(self, "cfg", tuple(self.cfg))
+
+    @property
+    def endpoints(self) -> Endpoints:
+        """The endpoints a session connects to (the default router unless a file or the mode says otherwise)."""
+        if self.connect is not None:
+            return self.connect
+        return () if self.config_file or self.mode == "router" else (DEFAULT_ENDPOINT,)
+
+    def over(self, base: ZenohConfig) -> ZenohConfig:
+        """``base`` with every option set here replacing its value (command line over environment)."""
+        changes = {f.name: getattr(self, f.name) for f in fields(self) if _is_set(getattr(self, f.name))}
+        if "cfg" in changes:
+            changes["cfg"] = base.cfg + self.cfg
+        return replace(base, **changes)
+
+    def describe(self) -> str:
+        """A short human description: the endpoints, or the config file."""
+        where = ", ".join(self.endpoints) or (f"the endpoints of {self.config_file}" if self.config_file else "peers")
+        return where
+
     def to_zenoh(self) -> zenoh.Config:
-        conf = zenoh.Config()
-        conf.insert_json5("mode", json.dumps(self.mode))
-        conf.insert_json5("connect/endpoints", json.dumps([self.connect]))
-        conf.insert_json5("scouting/multicast/enabled", "false")
-        conf.insert_json5("transport/link/tx/lease", str(self.link_lease_ms))
+        """The zenoh.Config; raises ConfigError for a file or a value Zenoh refuses."""
+        conf = _base(self.config_file)
+        if self.config_file is None:
+            _insert(conf, "scouting/multicast/enabled", "false")
+            _insert(conf, "transport/link/tx/lease", str(LINK_LEASE_MS))
+        if self.mode is not None or self.config_file is None:
+            _insert(conf, "mode", json.dumps(self.mode or DEFAULT_MODE))
+        if self.connect is not None or self.config_file is None:
+            _insert(conf, "connect/endpoints", json.dumps(list(self.endpoints)))
+        if self.listen:
+            _insert(conf, "listen/endpoints", json.dumps(list(self.listen)))
+        if self.link_lease_ms is not None:
+            _insert(conf, "transport/link/tx/lease", str(self.link_lease_ms))
         if self.user is not None:
-            conf.insert_json5("transport/auth/usrpwd/user", json.dumps(self.user))
-            conf.insert_json5("transport/auth/usrpwd/password", json.dumps(self.password or ""))
+            _insert(conf, "transport/auth/usrpwd/user", json.dumps(self.user))
+            _insert(conf, "transport/auth/usrpwd/password", json.dumps(self.password or ""))
+        for item in self.cfg:
+            key, value = parse_cfg(item)
+            _insert(conf, key, value, f"--cfg {item}")
         return conf
 
 
-def open_session(config: ZenohConfig) -> zenoh.Session:
-    """Open a client session; raise TransportError if the router cannot be reached.
+def split_endpoints(value: str | Endpoints | list[str]) -> Endpoints:
+    """Endpoints from ``"a,b"``, ``["a", "b,c"]`` or a tuple: a tuple of non-empty stripped strings."""
+    items = [value] if isinstance(value, str) else list(value)
+    return tuple(part.strip() for item in items for part in str(item).split(",") if part.strip())
 
-    Credentials come from the config or, for processes started by systemd units, from the
+
+def parse_cfg(item: str) -> tuple[str, str]:
+    """``KEY:VALUE`` (as zenohd's ``--cfg``) -> (key, JSON5 value); split at the first colon."""
+    key, sep, value = item.partition(":")
+    if not sep or not key.strip() or not value.strip():
+        raise ConfigError(f"--cfg {item!r}: expected KEY:VALUE, e.g. 'scouting/multicast/enabled:false'")
+    return key.strip().strip("/"), value.strip()
+
+
+def _is_set(value: object) -> bool:
+    return value is not None and value != ()
+
+
+def _base(config_file: str | None) -> zenoh.Config:
+    if config_file is None:
+        return zenoh.Config()
+    try:
+        return zenoh.Config.from_file(config_file)
+    except Exception as exc:  # ZError, a plain Exception subclass
+        raise ConfigError(f"Zenoh config file {config_file}: {explain(exc)}") from exc
+
+
+def _insert(conf: zenoh.Config, key: str, value: str, what: str | None = None) -> None:
+    try:
+        conf.insert_json5(key, value)
+    except Exception as exc:
+        raise ConfigError(f"{what or key}: {explain(exc)}") from exc
+
+
+# --- Zenoh errors in a few words ------------------------------------------------------------------
+
+_RUST_LOCATION = re.compile(r"\s+at\s+\S+\.rs:\d+\.?\s*$")
+_MESSAGE = re.compile(r'msg:\s*"((?:[^"\\]|\\.)*)"')
+_STR = re.compile(r'^Str\("((?:[^"\\]|\\.)*)"\)$')
+_UNREACHABLE = re.compile(r"Unable to connect to any of")
+
+
+def explain(exc: BaseException) -> str:
+    """A Zenoh error's message without its Rust source location and debug wrappers."""
+    text = _RUST_LOCATION.sub("", str(exc).strip()).strip()
+    if _UNREACHABLE.search(text):
+        return "nothing answers there (is the router running?)"
+    if m := _MESSAGE.search(text):
+        return m.group(1).replace('\\"', '"').replace("`", "'")
+    if m := _STR.match(text):
+        return m.group(1)
+    return text.rstrip(".!").strip()
+
+
+# --- sessions --------------------------------------------------------------------------------------
+
+# The Zenoh options of this process's own command line, for sessions opened by code that knows only
+# an endpoint (the sim endpoint and the Franka bridge carry a connect string in their configs).
+_process_options: ZenohConfig | None = None
+
+
+def set_process_options(config: ZenohConfig | None) -> None:
+    """Make ``open_session`` take every option a caller's config leaves unset from ``config``.
+
+    Called once by the ``main()`` of an endpoint process after parsing its command line."""
+    global _process_options
+    _process_options = config
+
+
+def open_session(config: ZenohConfig) -> zenoh.Session:
+    """Open a session; raise ConfigError for a refused setting, TransportError if nothing can be reached.
+
+    Options this process's command line set (:func:`set_process_options`) fill what ``config`` leaves
+    unset. Credentials come from the config or, for processes started by systemd units, from the
     environment variables UNOPUSH_ZENOH_USER / UNOPUSH_ZENOH_PASSWORD."""
+    if _process_options is not None:
+        config = config.over(_process_options)
     if config.user is None and os.environ.get("UNOPUSH_ZENOH_USER"):
         config = replace(config, user=os.environ["UNOPUSH_ZENOH_USER"],
                          password=os.environ.get("UNOPUSH_ZENOH_PASSWORD", ""))
+    conf = config.to_zenoh()
     try:
-        return zenoh.open(config.to_zenoh())
+        return zenoh.open(conf)
     except Exception as exc:  # zenoh raises ZError, a plain Exception subclass
-        raise TransportError(f"cannot open a Zenoh session to {config.connect}: {exc}") from exc
+        raise TransportError(f"cannot open a Zenoh session to {config.describe()}: {explain(exc)}") from exc
 
 
 def router_config(listen: str, config_file: str | None = None) -> zenoh.Config:
     """A router-mode config listening on ``listen`` (loopback by default), scouting off."""
-    try:
-        conf = zenoh.Config.from_file(config_file) if config_file else zenoh.Config()
-        conf.insert_json5("mode", '"router"')
-        conf.insert_json5("listen/endpoints", json.dumps([listen]))
-        conf.insert_json5("scouting/multicast/enabled", "false")
-        conf.insert_json5("transport/link/tx/lease", str(LINK_LEASE_MS))
-    except Exception as exc:
-        raise TransportError(f"invalid router configuration: {exc}") from exc
+    conf = ZenohConfig(mode="router", listen=(listen,), config_file=config_file).to_zenoh()
+    if config_file is not None:  # the router has always kept these over its file
+        _insert(conf, "scouting/multicast/enabled", "false")
+        _insert(conf, "transport/link/tx/lease", str(LINK_LEASE_MS))
     return conf
 
 
 def open_router(listen: str, config_file: str | None = None) -> zenoh.Session:
     try:
-        return zenoh.open(router_config(listen, config_file))
+        conf = router_config(listen, config_file)
+    except ConfigError as exc:
+        raise TransportError(f"invalid router configuration: {exc}") from exc
+    try:
+        return zenoh.open(conf)
     except Exception as exc:
-        raise TransportError(f"cannot start a Zenoh router on {listen}: {exc}") from exc
+        raise TransportError(f"cannot start a Zenoh router on {listen}: {explain(exc)}") from exc
 
 
 def free_tcp_port(host: str = "127.0.0.1") -> int:

@@ -1,0 +1,82 @@
+"""Showing a goal's feedback on stderr: a redrawn bar on a terminal, a line every few seconds in a log,
+JSON lines with ``--json``.
+
+While exploring the line says how many of the random pushes are done (``pushes 3/10``); the tracking
+error exists only once tracking has started.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Callable
+from typing import TextIO
+
+from unopush.protocol import GoalFeedback
+
+REDRAW_EVERY_S = 0.1   # a terminal: at most 10 redraws a second
+LINE_EVERY_S = 5.0     # a log file or pipe: one line every 5 s, and one at every change of state
+BAR_WIDTH = 30
+
+
+def feedback_text(fb: GoalFeedback, total_pushes: int | None = None) -> str:
+    if fb.state == "exploring":
+        done = f"{fb.pushes}/{total_pushes}" if total_pushes else f"{fb.pushes}"
+        return f"exploring  pushes {done}"
+    if fb.state == "tracking":
+        filled = int(round(fb.progress * BAR_WIDTH))
+        bar = "#" * filled + "-" * (BAR_WIDTH - filled)
+        return (f"tracking   [{bar}] {fb.progress * 100:5.1f}%  error {fb.error_mm:6.2f} mm  "
+                f"MAE {fb.mae_mm:5.2f} mm  pushes {fb.pushes}")
+    return fb.state
+
+
+class ProgressPrinter:
+    """A feedback callback. ``style``: "auto" (a bar on a TTY, lines otherwise), "bar", "lines", "json"."""
+
+    def __init__(self, total_pushes: int | None = None, style: str = "auto", stream: TextIO | None = None,
+                 clock: Callable[[], float] = time.monotonic):
+        self.stream = stream or sys.stderr
+        if style == "auto":
+            style = "bar" if _is_tty(self.stream) else "lines"
+        self.style = style
+        self.total_pushes = total_pushes
+        self.clock = clock
+        self._last_s: float | None = None
+        self._last_state: str | None = None
+        self._width = 0
+
+    def __call__(self, fb: GoalFeedback) -> None:
+        now = self.clock()
+        changed = fb.state != self._last_state
+        every = REDRAW_EVERY_S if self.style == "bar" else LINE_EVERY_S
+        if not changed and self._last_s is not None and now - self._last_s < every:
+            return
+        if self.style == "bar" and changed and self._width:
+            self.stream.write("\n")  # keep the last line of the previous phase
+            self._width = 0
+        self._last_s, self._last_state = now, fb.state
+        if self.style == "json":
+            self.stream.write(json.dumps(fb.to_dict()) + "\n")
+        elif self.style == "lines":
+            self.stream.write(feedback_text(fb, self.total_pushes) + "\n")
+        else:
+            text = feedback_text(fb, self.total_pushes)
+            self.stream.write("\r" + text.ljust(self._width))
+            self._width = len(text)
+        self.stream.flush()
+
+    def close(self) -> None:
+        """End a redrawn line (call once the goal has ended)."""
+        if self.style == "bar" and self._width:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._width = 0
+
+
+def _is_tty(stream: TextIO) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False

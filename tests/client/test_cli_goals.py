@@ -1,0 +1,106 @@
+"""The goal commands as a user runs them, against the real stack: Ctrl-C on `unopush track` cancels the
+goal over goal/cancel and exits 130 without a traceback; progress in a log is a line every few
+seconds; `cancel` of an unknown goal says so and exits 1; UNOPUSH_CONNECT / UNOPUSH_PREFIX are honoured."""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import signal
+import subprocess
+import time
+
+import pytest
+
+from tests.service.stack import ServiceStack
+from tests.support.processes import BIN
+
+pytestmark = pytest.mark.integration
+
+EXIT_INTERRUPTED = 130
+LEARN_POSE = (-0.02, 0.0, 0.0)   # room for random pushes around it
+RUN_BEFORE_SIGINT_S = 6.0   # long enough for a few pushes, so feedback lines were printed
+EXIT_AFTER_SIGINT_S = 15.0  # cancel (the service answers once the goal stopped, <= 5 s) + result
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    s = ServiceStack(tmp_path_factory.mktemp("cli")).start()
+    yield s
+    s.stop()
+
+
+def env_without_unopush() -> dict[str, str]:
+    return {k: v for k, v in os.environ.items() if not k.startswith(("UNOPUSH_", "ZENOH_"))}
+
+
+def start_track(stack: ServiceStack, goal_id: str, *extra: str) -> subprocess.Popen:
+    """`unopush track circle --learn 10` (exploring first: it runs long enough to be interrupted),
+    returned once the service published the goal's first feedback."""
+    first = queue.Queue()
+    sub = stack.session.declare_subscriber(stack.keys.goal_feedback(goal_id), lambda s: first.put(True))
+    try:
+        proc = subprocess.Popen([str(BIN / "unopush"), "track", "circle", "--learn", "10", "--goal-id", goal_id,
+                                 *stack.common, *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env=env_without_unopush())
+        first.get(timeout=60)
+    finally:
+        sub.undeclare()
+    time.sleep(RUN_BEFORE_SIGINT_S)
+    return proc
+
+
+def interrupt(proc: subprocess.Popen) -> tuple[str, str, float]:
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=EXIT_AFTER_SIGINT_S + 10)
+    return out, err, time.monotonic() - t0
+
+
+def test_ctrl_c_cancels_the_goal_and_exits_130_without_a_traceback(stack):
+    stack.reset(pose=LEARN_POSE)
+    proc = start_track(stack, "cli-sigint")
+    out, err, took = interrupt(proc)
+    assert proc.returncode == EXIT_INTERRUPTED, out + err
+    assert "Traceback" not in err and took < EXIT_AFTER_SIGINT_S, err
+    assert "cancelling goal cli-sigint" in err and "error: interrupted; goal cli-sigint canceled" in err
+    # stderr is a pipe: whole lines, no redraws, pushes done/total while exploring
+    assert "\r" not in err and "exploring  pushes 0/10" in err
+    result = stack.wait_result("cli-sigint", 10.0)
+    assert result.status == "canceled", result
+
+
+def test_ctrl_c_with_json_prints_the_interruption_as_a_json_object(stack):
+    stack.reset(pose=LEARN_POSE)
+    proc = start_track(stack, "cli-sigint-json", "--json")
+    out, err, _ = interrupt(proc)
+    assert proc.returncode == EXIT_INTERRUPTED, out + err
+    error = json.loads(out.strip().splitlines()[-1])
+    assert error["code"] == "interrupted" and error["status"] == "canceled"
+    assert error["result"]["goal_id"] == "cli-sigint-json"
+    feedback = [json.loads(line) for line in err.splitlines() if line.startswith("{")]
+    assert feedback and feedback[0]["goal_id"] == "cli-sigint-json" and "Traceback" not in err
+
+
+@pytest.mark.parametrize("as_json", [False, True])
+def test_cancel_of_an_unknown_goal_says_so_and_exits_1(stack, as_json):
+    out = subprocess.run([str(BIN / "unopush"), "cancel", "nope", *stack.common, *(["--json"] if as_json else [])],
+                         capture_output=True, text=True, timeout=60, env=env_without_unopush())
+    assert out.returncode == 1, out
+    if as_json:
+        assert json.loads(out.stdout.strip().splitlines()[-1]) == {
+            "error": "no active goal 'nope'", "code": "not_active", "goal_id": "nope"}
+    else:
+        assert out.stderr.strip() == "error: no active goal 'nope'"
+
+
+def test_status_reads_the_router_and_the_prefix_from_the_environment(stack):
+    env = {**env_without_unopush(), "UNOPUSH_CONNECT": stack.endpoint, "UNOPUSH_PREFIX": stack.keys.prefix}
+    out = subprocess.run([str(BIN / "unopush"), "status", "--json"], capture_output=True, text=True, timeout=60,
+                         env=env)
+    assert out.returncode == 0, out
+    assert {"service", "endpoint"} <= set(json.loads(out.stdout.strip().splitlines()[-1])["components"])
+    wrong = subprocess.run([str(BIN / "unopush"), "status", "--json", "--prefix", "uno/nobody"], capture_output=True,
+                           text=True, timeout=60, env=env)
+    assert wrong.returncode == 3  # the command line wins over UNOPUSH_PREFIX
