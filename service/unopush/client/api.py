@@ -209,8 +209,10 @@ class UnoPushClient:
             try:
                 return self.result(goal_id, wait=True, timeout_s=max(wait_s, 0.5))
             except NoAnswer:
-                if time.monotonic() >= deadline:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
                     return None
+                time.sleep(min(0.2, remaining))  # never spin on a reply that comes back at once
 
     def result(self, goal_id: str, *, wait: bool = False, timeout_s: float = QUERY_TIMEOUT_S) -> GoalResult | None:
         """The result of a goal, None while it runs (``wait``: block until it ends, up to ``timeout_s``)."""
