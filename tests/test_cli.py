@@ -22,11 +22,11 @@ COMMANDS = [
     ["bench", "perception"], ["study"], ["study", "sim"], ["study", "synthetic"],
     ["sim"], ["sim", "reset"], ["sim", "truth"], ["franka"], ["router"], ["serve"], ["up"], ["demo"],
     ["track"], ["track", "circle"], ["track", "square"], ["track", "letter"], ["track", "waypoints"],
-    ["learn"], ["status"], ["cancel"], ["models"],
+    ["learn"], ["status"], ["cancel"], ["models"], ["objects"], ["objects", "random"],
 ]
 # commands whose own required arguments are given, so that only the unknown option is wrong
 WITH_REQUIRED = {("sim", "reset"): ["--object", "A"], ("franka",): ["--host", "h"], ("learn",): ["--save-as", "m"],
-                 ("models",): ["list"], ("track", "letter"): ["R"], ("track", "waypoints"): ["--file", "w.csv"]}
+                 ("models",): ["list"], ("objects", "random"): ["--out", "o"], ("track", "letter"): ["R"], ("track", "waypoints"): ["--file", "w.csv"]}
 
 
 class Started(AssertionError):

@@ -79,6 +79,20 @@ def _models() -> Main:
     return main
 
 
+def _objects(argv: list[str]) -> int:
+    """``unopush objects random ...``: seeded random object specs (sim/unopush_sim/random_objects.py)."""
+    if not argv or argv[0] in ("-h", "--help"):
+        print("usage: unopush objects random --seed S --count K --out DIR\n\n"
+              "  random   write K seeded random object specs (boxes, cylinders, L/T shapes, prisms) into DIR")
+        return 0 if argv else 2
+    if argv[0] != "random":
+        print(f"unopush objects: unknown sub-command {argv[0]!r} (have: random)", file=sys.stderr)
+        return 2
+    from unopush_sim.random_objects import main
+
+    return main(argv[1:])
+
+
 # sub-command -> (the function importing its main(argv) -> int, help)
 COMMANDS: dict[str, tuple[Callable[[], Main], str]] = {
     "bench": (_bench, "micro-benchmarks printing JSON (mpc, tick, sim, perception)"),
@@ -94,6 +108,7 @@ COMMANDS: dict[str, tuple[Callable[[], Main], str]] = {
     "status": (_status, "print the status of the running processes"),
     "cancel": (_cancel, "cancel one goal or all goals"),
     "models": (_models, "list, show or remove stored models"),
+    "objects": (lambda: _objects, "generate object specs (random: seeded boxes, cylinders, L/T, prisms)"),
 }
 
 
