@@ -5,13 +5,21 @@ Payloads are UTF-8 JSON objects carrying ``"schema": SCHEMA_VERSION``; camera fr
 bytes with a JSON header in the Zenoh attachment. Messages are pydantic models that refuse unknown
 fields, wrong types, non-finite numbers and oversize payloads, so a bad message becomes one
 :class:`~unopush.errors.ProtocolError` with a field name — never a crash.
+
+Every received payload goes through :func:`decode`: size and nesting depth are bounded *before* the
+JSON parser runs (a hostile payload cannot reach the parser's or pydantic's recursion), types are
+strict (no ``true`` as an int, ``"0.15"`` as a number or ``1.0`` as the schema; an int may stand for
+a float), and the reason of the error is bounded (:data:`MAX_REASON_CHARS`), so every error reply
+built from it is itself a valid message.
 """
 
 from __future__ import annotations
 
 import json
+import re
 from typing import Annotated, Any, Literal, TypeVar
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from unopush.core.workspace import Workspace
@@ -25,6 +33,14 @@ MAX_MESSAGE_BYTES = 256 * 1024
 MAX_POINTS = 20_000
 # Vertices of a workspace polygon.
 MAX_WORKSPACE_VERTICES = 256
+# Nesting of JSON arrays and objects: the deepest real message (an object spec) needs 5.
+MAX_JSON_DEPTH = 32
+# Reasons and error texts are cut to this (the ``Text`` fields hold 1000), with room for a prefix.
+MAX_REASON_CHARS = 900
+# An echoed value (a bad schema version, a field name) is cut to this inside a reason.
+MAX_ECHO_CHARS = 40
+# Goal ids name keys (goal/<id>/result) and run-record folders: never a path component like "." or "..".
+GOAL_ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"
 JSON_ENCODING = "application/json"
 
 
@@ -155,6 +171,7 @@ Point2 = Annotated[list[Finite], Field(min_length=2, max_length=2)]
 Point3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 Interval = Annotated[list[Finite], Field(min_length=2, max_length=2)]  # [min, max]
 Name = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
+GoalId = Annotated[str, Field(min_length=1, max_length=64, pattern=GOAL_ID_PATTERN)]
 Text = Annotated[str, Field(max_length=1000)]
 
 
@@ -179,35 +196,91 @@ class Message(Part):
 M = TypeVar("M", bound=Message)
 
 
+def clip(text: str, limit: int = MAX_REASON_CHARS) -> str:
+    """``text`` cut to ``limit`` characters (marked with an ellipsis), for reasons that echo input."""
+    return text if len(text) <= limit else text[:limit - 1] + "…"
+
+
+def _echo(value: Any) -> str:
+    return clip(repr(value), MAX_ECHO_CHARS)
+
+
+# a JSON string (escapes included), or an unterminated one up to the end: every match attempt at a
+# quote succeeds and nothing backtracks (possessive), so the scan is linear even for a run of '"\\'
+_JSON_STRING = re.compile(rb'"(?:[^"\\]++|\\.?)*+(?:"|\Z)', re.DOTALL)
+_NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
+
+
+def json_depth(raw: bytes) -> int:
+    """The deepest nesting of arrays and objects in ``raw`` (0 for a scalar), without parsing it:
+    strings are cut out, every other byte but brackets dropped, then the depth is a running sum.
+    Linear in the size and in C (regex, translate, numpy), so it runs before ``json.loads``."""
+    brackets = _JSON_STRING.sub(b"", raw).translate(None, _NOT_BRACKETS)
+    if not brackets:
+        return 0
+    codes = np.frombuffer(brackets, dtype=np.uint8)
+    steps = np.where((codes == ord("[")) | (codes == ord("{")), 1, -1)
+    return int(np.cumsum(steps).max())
+
+
+def _object_depth(obj: Any, limit: int) -> int:
+    """The nesting depth of a parsed JSON value, iteratively, stopping once it exceeds ``limit``."""
+    deepest, stack = 0, [(obj, 1)]
+    while stack:
+        value, depth = stack.pop()
+        children = value.values() if isinstance(value, dict) else value if isinstance(value, list) else None
+        if children is None:
+            continue
+        deepest = max(deepest, depth)
+        if deepest > limit:
+            return deepest
+        stack.extend((child, depth + 1) for child in children)
+    return deepest
+
+
+def parse_json(payload: bytes | bytearray | memoryview | str, *, max_bytes: int = MAX_MESSAGE_BYTES) -> Any:
+    """Parse one JSON payload within the limits (size, nesting, no NaN/Infinity), or raise ProtocolError."""
+    raw = payload.encode() if isinstance(payload, str) else bytes(payload)
+    if len(raw) > max_bytes:
+        raise ProtocolError(f"payload of {len(raw)} bytes exceeds the limit of {max_bytes}")
+    if not raw:
+        raise ProtocolError("empty payload")
+    depth = json_depth(raw)
+    if depth > MAX_JSON_DEPTH:
+        raise ProtocolError(f"payload nested {depth} deep exceeds the limit of {MAX_JSON_DEPTH}")
+    try:
+        return json.loads(raw, parse_constant=_reject_constant)
+    except (ValueError, UnicodeDecodeError, RecursionError) as exc:
+        raise ProtocolError(clip(f"not valid JSON: {exc}")) from exc
+
+
 def decode(cls: type[M], payload: bytes | bytearray | memoryview | str | dict, *,
            max_bytes: int = MAX_MESSAGE_BYTES) -> M:
-    """Parse and validate one message, or raise ProtocolError naming the field at fault."""
+    """Parse and validate one message, or raise ProtocolError naming the field at fault.
+
+    Strict: a value must have its field's JSON type (an int may stand for a float, nothing else is
+    converted); the reason and the field of the error are bounded."""
     if isinstance(payload, dict):
         obj = payload
+        depth = _object_depth(obj, MAX_JSON_DEPTH)
+        if depth > MAX_JSON_DEPTH:
+            raise ProtocolError(f"payload nested {depth} deep exceeds the limit of {MAX_JSON_DEPTH}")
     else:
-        raw = payload.encode() if isinstance(payload, str) else bytes(payload)
-        if len(raw) > max_bytes:
-            raise ProtocolError(f"payload of {len(raw)} bytes exceeds the limit of {max_bytes}")
-        if not raw:
-            raise ProtocolError("empty payload")
-        try:
-            obj = json.loads(raw, parse_constant=_reject_constant)
-        except (ValueError, UnicodeDecodeError) as exc:
-            raise ProtocolError(f"not valid JSON: {exc}") from exc
+        obj = parse_json(payload, max_bytes=max_bytes)
     if not isinstance(obj, dict):
         raise ProtocolError("payload must be a JSON object")
     version = obj.get("schema")
     if version is None:
         raise ProtocolError("missing", field="schema")
-    if version != SCHEMA_VERSION:
-        raise ProtocolError(f"unsupported schema version {version!r}, this peer speaks {SCHEMA_VERSION}",
+    if type(version) is not int or version != SCHEMA_VERSION:  # noqa: E721 - bool and float are refused
+        raise ProtocolError(f"unsupported schema version {_echo(version)}, this peer speaks {SCHEMA_VERSION}",
                             field="schema")
     try:
-        return cls.model_validate(obj)
+        return cls.model_validate(obj, strict=True)
     except ValidationError as exc:
         err = exc.errors()[0]
         where = ".".join(str(p) for p in err["loc"]) or None
-        raise ProtocolError(err["msg"], field=where) from exc
+        raise ProtocolError(clip(err["msg"]), field=None if where is None else clip(where, MAX_ECHO_CHARS)) from exc
 
 
 def _reject_constant(name: str) -> float:
@@ -397,13 +470,13 @@ class ModelSource(Part):
 class MpcParams(Part):
     horizon: Annotated[int, Field(ge=1, le=50)] = 20       # L
     samples: Annotated[int, Field(ge=0, le=1000)] = 50     # Q
-    seed: int = 0
+    seed: Annotated[int, Field(ge=0, le=2**64 - 1)] = 0    # of the goal's generator (numpy refuses negatives)
 
 
 class Goal(Message):
     """A tracking goal. ``reference`` None means "learn only": explore, fit, save as ``models.save_as``."""
 
-    goal_id: Name
+    goal_id: GoalId
     client_id: Name = "anonymous"
     reference: ReferenceSpec | None
     # "object": the reference starts at the object's pose when tracking starts (default for shapes);
@@ -439,7 +512,7 @@ class GoalReply(Message):
 
 
 class CancelRequest(Message):
-    goal_id: Name | None = None   # None cancels every active goal
+    goal_id: GoalId | None = None   # None cancels every active goal
 
 
 class CancelReply(Message):
@@ -448,7 +521,7 @@ class CancelReply(Message):
 
 
 class ResultRequest(Message):
-    goal_id: Name
+    goal_id: GoalId
     wait: bool = False
 
 

@@ -19,6 +19,7 @@ from unopush.transport.session import DEFAULT_ENDPOINT, ZenohConfig, open_sessio
 
 from unopush_sim import spec as specs
 from unopush_sim.config import CameraConfig, SceneConfig, SimConfig
+from unopush_sim.placement import placement_reason
 
 EXIT_OK, EXIT_REFUSED, EXIT_NO_SIM = 0, 1, 3
 QUERY_TIMEOUT_S = 10.0
@@ -89,6 +90,10 @@ def serve(argv: list[str]) -> int:
         spec = specs.load_spec_file(a.object_spec) if a.object_spec else specs.resolve(cfg.object)
     except SpecError as exc:
         print(f"unopush sim: invalid object spec: {exc}", file=sys.stderr)
+        return 2
+    why = placement_reason(spec, cfg.pose, cfg.scene.workspace, cfg.scene)
+    if why:
+        print(f"unopush sim: invalid --pose: {why}", file=sys.stderr)
         return 2
     from unopush_sim.endpoint import SimEndpoint  # PyBullet and Zenoh only when serving
 

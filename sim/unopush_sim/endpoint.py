@@ -16,7 +16,7 @@ from typing import Any
 
 import zenoh
 from unopush.endpoint.guard import CommandGuard, GuardLimits
-from unopush.endpoint.motion import Motion
+from unopush.endpoint.motion import Motion, command_timed_out
 from unopush.errors import ProtocolError, SpecError
 from unopush.protocol import (
     CameraInfo,
@@ -33,12 +33,14 @@ from unopush.protocol import (
     SimResetReply,
     TruthPose,
     WorkspaceRegion,
+    clip,
     decode,
 )
 from unopush.transport.session import ZenohConfig, open_session
 
 from unopush_sim import spec as specs
 from unopush_sim.config import SimConfig
+from unopush_sim.placement import placement_reason
 from unopush_sim.scene import Scene
 
 log = logging.getLogger("unopush_sim")
@@ -148,6 +150,9 @@ class SimEndpoint:
         query.reply(query.key_expr, reply.to_bytes())
 
     def _on_reset(self, query: zenoh.Query) -> None:
+        """Validate a reset completely (message, spec, pose) before anything changes; the physics thread
+        then builds the new object's shapes (a mesh PyBullet cannot load is refused there) and swaps
+        it in only when they exist."""
         try:
             req = decode(SimReset, _payload(query))
             if req.object is not None and req.spec is not None:
@@ -159,8 +164,15 @@ class SimEndpoint:
             else:
                 spec = self.spec
             pose = tuple(req.pose) if req.pose is not None else (0.0, 0.0, 0.0)
+            why = placement_reason(spec, pose, self.cfg.scene.workspace, self.cfg.scene)
+            if why:
+                raise ProtocolError(why)
         except (ProtocolError, SpecError) as exc:
-            query.reply(query.key_expr, SimResetReply(ok=False, reason=str(exc)).to_bytes())
+            query.reply(query.key_expr, SimResetReply(ok=False, reason=clip(str(exc))).to_bytes())
+            return
+        except Exception as exc:  # noqa: BLE001 - a hostile spec must get a reply, not kill the callback
+            log.exception("reset validation failed")
+            query.reply(query.key_expr, SimResetReply(ok=False, reason=clip(f"invalid reset: {exc}")).to_bytes())
             return
         self._resets.put((query, spec, pose, req.seed))  # replied by the physics thread
 
@@ -209,11 +221,12 @@ class SimEndpoint:
 
     def _do_reset(self, spec: specs.ObjectSpec, pose: tuple, seed: int | None) -> None:
         sc = self.scene
+        shapes = sc.object_shapes(spec)  # SpecError if PyBullet cannot load it: nothing changed yet
         home = sc.home()
         sc.reset_arm(home)
         sc.set_tip_target(home)
         sc._tip_prev = home.copy()
-        sc.load_object(spec, pose)
+        sc.load_object(spec, pose, shapes)
         self.motion = Motion(self.cfg.scene.push_height_m, self.cfg.scene.retract_m, home)
         sc.step()  # puts the pusher at home
         sc.set_object_pose(pose)
@@ -248,9 +261,11 @@ class SimEndpoint:
             try:
                 self._do_reset(spec, pose, seed)
                 reply = SimResetReply(ok=True, object=spec.name, pose=list(pose))
+            except SpecError as exc:  # its shapes could not be built: the old object is still there
+                reply = SimResetReply(ok=False, reason=clip(str(exc)))
             except Exception as exc:  # noqa: BLE001 - a failing reset is reported, not fatal
                 log.exception("reset failed")
-                reply = SimResetReply(ok=False, reason=f"reset failed: {exc}")
+                reply = SimResetReply(ok=False, reason=clip(f"reset failed: {exc}"))
             query.reply(query.key_expr, reply.to_bytes())
             query.drop()
             did = True
@@ -278,8 +293,7 @@ class SimEndpoint:
 
     def _physics_step(self) -> None:
         m, sc = self.motion, self.scene
-        timeout = self.cfg.command_timeout_s
-        if m.moving and timeout > 0 and sc.sim_time - self._last_accept_sim > timeout:
+        if command_timed_out(m, m.moving, sc.sim_time - self._last_accept_sim, self.cfg.command_timeout_s):
             m.stop("command timeout")
         sc.set_tip_target(m.advance(sc.dt))
         sc.step()

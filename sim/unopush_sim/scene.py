@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 import pybullet as p
 import pybullet_data
+from unopush.errors import SpecError
 
 from unopush_sim.config import CameraConfig, SceneConfig
 from unopush_sim.friction import friction_wrench, support_world
@@ -51,6 +52,21 @@ def tag_atlas(tag_id: int, cell_px: int = 16) -> np.ndarray:
     atlas = np.full((4 * s, 4 * s), 255, np.uint8)
     atlas[3 * s:, 3 * s:] = tag[::-1]  # flipped vertically (measured: the other 7 flips read wrong)
     return atlas
+
+
+@dataclass(frozen=True)
+class ObjectShapes:
+    """The PyBullet collision and visual shapes of an object spec, built before the old object goes."""
+
+    spec: ObjectSpec
+    collision: int
+    visual: int
+
+
+def _mesh_field(spec: ObjectSpec) -> str:
+    """The spec field to blame when shapes fail to load: the mesh part's file if there is one mesh."""
+    meshes = [i for i, part in enumerate(spec.parts) if part.kind == "mesh"]
+    return f"parts[{meshes[0]}].file" if len(meshes) == 1 else "parts"
 
 
 @dataclass
@@ -200,14 +216,12 @@ class Scene:
             self._textures[tag_id] = p.loadTexture(str(path), physicsClientId=self.cid)
         return self._textures[tag_id]
 
-    def load_object(self, spec: ObjectSpec, pose: tuple[float, float, float]) -> None:
-        """Replace the object by ``spec`` at planar ``pose`` (object frame in the table frame)."""
+    def object_shapes(self, spec: ObjectSpec) -> ObjectShapes:
+        """Create the collision and visual shapes of ``spec`` without touching the scene's bodies:
+        a mesh PyBullet cannot load (a missing, empty or non-mesh file) raises SpecError here, so a
+        failed reset leaves the old object in place."""
         c = self.cid
-        if self.body is not None:
-            p.removeBody(self.body, physicsClientId=c)
-            p.removeBody(self.tag_body, physicsClientId=c)
         com = np.array(spec.com_offset_m)
-        self._com_local = com
         kinds, sizes, radii, lengths, files, scales, frames, orns, colors = [], [], [], [], [], [], [], [], []
         for part in spec.parts:
             frames.append(list(np.array(part.offset_m) - com))
@@ -230,12 +244,38 @@ class Scene:
         ckinds = [p.GEOM_BOX if k == p.GEOM_CYLINDER else k for k in kinds]
         csizes = [[pt.size_m[0] / 2 / math.sqrt(2), pt.size_m[1] / 2 / math.sqrt(2), pt.size_m[2] / 2]
                   if pt.kind == "cylinder" else hs for pt, hs in zip(spec.parts, sizes, strict=True)]
-        col = p.createCollisionShapeArray(ckinds, radii=radii, halfExtents=csizes, lengths=lengths, fileNames=files,
-                                          meshScales=scales, collisionFramePositions=frames,
-                                          collisionFrameOrientations=orns, physicsClientId=c)
-        vis = p.createVisualShapeArray(kinds, radii=radii, halfExtents=sizes, lengths=lengths, fileNames=files,
-                                       meshScales=scales, rgbaColors=colors, visualFramePositions=frames,
-                                       visualFrameOrientations=orns, physicsClientId=c)
+        try:
+            col = p.createCollisionShapeArray(ckinds, radii=radii, halfExtents=csizes, lengths=lengths,
+                                              fileNames=files, meshScales=scales, collisionFramePositions=frames,
+                                              collisionFrameOrientations=orns, physicsClientId=c)
+        except p.error as exc:
+            raise SpecError(f"PyBullet cannot load the object's shapes ({exc}); a mesh must be a readable "
+                            "Wavefront .obj with faces", _mesh_field(spec)) from exc
+        try:
+            vis = p.createVisualShapeArray(kinds, radii=radii, halfExtents=sizes, lengths=lengths, fileNames=files,
+                                           meshScales=scales, rgbaColors=colors, visualFramePositions=frames,
+                                           visualFrameOrientations=orns, physicsClientId=c)
+        except p.error as exc:
+            p.removeCollisionShape(col, physicsClientId=c)
+            raise SpecError(f"PyBullet cannot load the object's visual shapes ({exc})", _mesh_field(spec)) from exc
+        return ObjectShapes(spec, col, vis)
+
+    def load_object(self, spec: ObjectSpec, pose: tuple[float, float, float],
+                    shapes: ObjectShapes | None = None) -> None:
+        """Replace the object by ``spec`` at planar ``pose`` (object frame in the table frame). The new
+        shapes are built first (or given, from :meth:`object_shapes`): if they cannot be, SpecError is
+        raised and the old object stays."""
+        c = self.cid
+        if shapes is None:
+            shapes = self.object_shapes(spec)
+        if shapes.spec is not spec:
+            raise ValueError("shapes built for another spec")
+        col, vis = shapes.collision, shapes.visual
+        if self.body is not None:
+            p.removeBody(self.body, physicsClientId=c)
+            p.removeBody(self.tag_body, physicsClientId=c)
+        com = np.array(spec.com_offset_m)
+        self._com_local = com
         # Bullet's sphere-box contact is exact but sphere-cylinder contact (GJK) is not: a cylinder part
         # touches the pusher through a sphere proxy of the same radius centred at the push height
         # (a fixed link that collides with the pusher only; the cylinder itself ignores the pusher).

@@ -1,10 +1,16 @@
+import time
+
 import numpy as np
 import pytest
 from unopush.core.trajectories import (
+    MAX_COORDINATE_M,
+    MAX_REFERENCE_LENGTH_M,
     TrajectoryError,
     anchor_at,
+    check_polyline,
     circle,
     letter,
+    resample,
     square,
     tracking_errors,
     waypoints_from_csv_text,
@@ -47,3 +53,30 @@ def test_letters():
         assert np.allclose(r.points[0], 0, atol=1e-12) and len(r) > 20
     with pytest.raises(TrajectoryError):
         letter("Z")
+
+
+@pytest.mark.parametrize("points, needle", [
+    ([[0, 0], [1e12, 0]], "beyond the limit"),
+    ([[0, 0], [0, -MAX_COORDINATE_M - 0.001]], "y = -10"),
+    ([[0, 0], [5, 0], [-5, 0], [5, 0], [-5, 0]], "above the limit of 20 m"),
+    ([[0, 0], [float("nan"), 0]], "finite"),
+])
+def test_waypoints_beyond_the_bounds_are_refused_before_resampling(points, needle):
+    t0 = time.perf_counter()
+    with pytest.raises(TrajectoryError, match=needle):
+        check_polyline(np.array(points, dtype=float))
+    assert time.perf_counter() - t0 < 0.1
+
+
+def test_waypoints_at_the_bounds_pass():
+    check_polyline(np.array([[-MAX_COORDINATE_M, 0.0], [-MAX_COORDINATE_M + MAX_REFERENCE_LENGTH_M, 0.0]]))
+
+
+def test_resample_refuses_too_many_points_before_allocating_them():
+    t0 = time.perf_counter()
+    with pytest.raises(TrajectoryError, match="more than"):
+        resample([[0.0, 0.0], [1e12, 0.0]])  # 2.5e14 waypoints: petabytes if it were made
+    assert time.perf_counter() - t0 < 0.1
+    assert len(resample([[0.0, 0.0], [0.04, 0.0]], 0.004, max_points=11)) == 11
+    with pytest.raises(TrajectoryError):
+        resample([[0.0, 0.0], [0.04, 0.0]], 0.004, max_points=10)

@@ -126,10 +126,18 @@ class ServiceStack:
         return replies[0]
 
     def ee_state(self) -> dict:
+        return self.wait_ee(lambda state: True)
+
+    def wait_ee(self, predicate, timeout_s: float = 30.0) -> dict:
+        """The first ``ee/state`` (a dict) from now on that satisfies ``predicate``."""
         q: queue.Queue = queue.Queue()
         sub = self.session.declare_subscriber(self.keys.ee_state, lambda s: q.put(json.loads(s.payload.to_bytes())))
+        deadline = time.monotonic() + timeout_s
         try:
-            return q.get(timeout=15.0)
+            while True:
+                state = q.get(timeout=max(0.0, deadline - time.monotonic()))
+                if predicate(state):
+                    return state
         finally:
             sub.undeclare()
 

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
+import pytest
 from unopush.core import trajectories
+from unopush.core.trajectories import MAX_REFERENCE_LENGTH_M, TrajectoryError
 from unopush.core.workspace import Workspace
-from unopush.service.references import outside_workspace
+from unopush.protocol import Goal
+from unopush.service.references import build_reference, outside_workspace
 
 RECT = Workspace.rectangle((-0.22, 0.18), (-0.30, 0.30))
 
@@ -32,3 +37,28 @@ def test_a_polygon_workspace_is_checked_beyond_its_bounds():
     assert outside_workspace(waypoints((0.05, 0.05), (0.1, 0.1)), tri, margin_m=0.0) is None
     assert outside_workspace(waypoints((0.05, 0.05), (0.15, 0.1)), tri, margin_m=0.0) == (
         "reference leaves the workspace: waypoint (0.150, 0.100) m is outside the allowed polygon")
+
+
+def waypoint_goal(points) -> Goal:
+    return Goal.model_validate({"schema": 1, "goal_id": "w1", "reference": {"kind": "waypoints", "points": points}})
+
+
+@pytest.mark.parametrize("points, needle", [
+    ([[0, 0], [1e12, 0]], "beyond the limit"),
+    ([[0, 0], [10_000, 0]], "beyond the limit"),
+    ([[0, 0], [9, 0], [-9, 0]], "above the limit"),
+])
+def test_hostile_waypoints_are_refused_at_once(points, needle):
+    t0 = time.perf_counter()
+    with pytest.raises(TrajectoryError, match=needle):
+        build_reference(waypoint_goal(points), np.zeros(3))
+    assert time.perf_counter() - t0 < 0.1
+
+
+def test_the_longest_allowed_waypoint_goal_is_built_quickly():
+    side = MAX_REFERENCE_LENGTH_M / 4 - 1e-9  # a square of 20 m perimeter
+    points = [[0, 0], [side, 0], [side, side], [0, side], [0, 0]]
+    t0 = time.perf_counter()
+    ref = build_reference(waypoint_goal(points), np.zeros(3))
+    assert time.perf_counter() - t0 < 1.0
+    assert len(ref) == int(MAX_REFERENCE_LENGTH_M / trajectories.SPACING_M) + 1

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 import pytest
 from unopush.endpoint import DEFAULT_WORKSPACE
-from unopush.protocol import CameraInfo, ComponentStatus, decode
+from unopush.protocol import CameraInfo, ComponentStatus, LeaseReply, SimResetReply, decode
 from unopush_sim import spec as specs
 
 from tests.support.endpoint_client import EndpointTestClient
@@ -117,7 +117,7 @@ def test_refusals_move_nothing(client, mod_router, mod_keys):
         assert not rep.accepted
         assert why in rep.reason, rep.reason
     st = client.wait_state(lambda s: s.refusals >= n0 + len(cases))
-    assert st.status == "refused"
+    assert st.status == "refused" and st.refusals == n0 + len(cases)  # each refusal counted exactly once
     assert np.linalg.norm(np.array(st.position) - before.position) < 1e-6
     other = EndpointTestClient(mod_router, mod_keys, client_id="other")
     try:
@@ -250,3 +250,49 @@ def test_lost_token_stops_and_frees_the_lease(sim_proc, client, mod_router, mod_
     st = client.wait_state(lambda s: s.status == "stopped" and s.holder is None)
     assert "lease lost" in st.reason
     assert client.acquire().granted
+
+
+def mesh_spec(path: str) -> dict:
+    data = json.loads(json.dumps(specs.builtin_spec_data("X")))
+    data["parts"] = [{"kind": "mesh", "file": path, "size_m": [0.1, 0.1, 0.06], "offset_m": [0, 0, 0.03]}]
+    return data
+
+
+def test_a_reset_that_cannot_be_built_or_placed_changes_nothing(sim_proc, client, tmp_path):
+    assert client.reset(object="X", pose=[0.05, 0.1, 0.0]).ok
+    before = client.truth()
+    empty = tmp_path / "empty.obj"
+    empty.write_text("")
+    cases = [
+        (dict(spec=mesh_spec("/etc/passwd")), "parts[0].file: PyBullet cannot load"),  # a file, not a mesh
+        (dict(spec=mesh_spec(str(empty))), "parts[0].file: PyBullet cannot load"),
+        (dict(object="X", pose=[5.0, 5.0, 0.0]), "pose: "),
+        (dict(object="X", pose=[1e300, 0.0, 0.0]), "outside workspace on x"),
+        (dict(object="X", pose=[0.0, 0.0, 1e300]), "theta"),
+        (dict(pose=[0.0, -0.31, 0.0]), "outside workspace on y"),
+    ]
+    for request, needle in cases:
+        rep = client.reset(**request)
+        assert not rep.ok and needle in rep.reason, (request, rep.reason)
+    after = client.truth()
+    assert (after.object, after.x, after.y, after.theta) == (before.object, before.x, before.y, before.theta)
+    assert sim_proc.alive and client.reset(object="X", pose=[0.0, 0.0, 0.0]).ok  # the scene still works
+    rep = client.command("path", [[-0.1, 0.0], [-0.08, 0.0]], speed=0.05)
+    assert rep.accepted, rep.reason
+    client.wait_state(lambda s: s.command_seq == rep.seq and s.status == "done")
+
+
+def test_hostile_payloads_are_refused_counted_and_answered(client, mod_keys):
+    bomb = b'{"schema": 1, "seq": 7, "x": ' + b"[" * 1000 + b"]" * 1000 + b"}"
+    n0 = client.latest_state().refusals
+    rep = client.raw_command(bomb)
+    assert not rep.accepted and "nested" in rep.reason
+    lease = decode(LeaseReply, client.query(mod_keys.lease_acquire, bomb))
+    assert not lease.granted and "nested" in lease.reason
+    reset = decode(SimResetReply, client.query(mod_keys.sim_reset, bomb))
+    assert not reset.ok and "nested" in reset.reason
+    long_key = json.dumps({"schema": 1, "spec": {**specs.builtin_spec_data("X"), "k" * 5000: 1}}).encode()
+    reset = decode(SimResetReply, client.query(mod_keys.sim_reset, long_key))  # the echoed field is cut
+    assert not reset.ok and len(reset.reason) <= 1000
+    st = client.wait_state(lambda s: s.refusals >= n0 + 1)
+    assert st.refusals == n0 + 1

@@ -16,6 +16,13 @@ from unopush.errors import UnoPushError
 
 #: Default waypoint spacing (m), as in the paper's set-up notes (4 mm).
 SPACING_M = 0.004
+#: Longest reference polyline (m) a goal may give: far more than any table, and resampled at the
+#: default spacing it is 5000 waypoints (the endpoints refuse pusher paths above 20 m too).
+MAX_REFERENCE_LENGTH_M = 20.0
+#: Largest |x| or |y| (m) of a given waypoint: a table-frame coordinate this far out is no table's.
+MAX_COORDINATE_M = 10.0
+#: Most waypoints ``resample`` produces: checked before anything is allocated.
+MAX_RESAMPLED_POINTS = 200_000
 
 
 class TrajectoryError(UnoPushError, ValueError):
@@ -45,21 +52,44 @@ def _headings(xy: np.ndarray) -> np.ndarray:
     return np.concatenate([h[:1], h])
 
 
-def resample(points, spacing: float = SPACING_M) -> np.ndarray:
+def check_polyline(points_xy, max_length_m: float = MAX_REFERENCE_LENGTH_M,
+                   max_coordinate_m: float = MAX_COORDINATE_M) -> None:
+    """Raise ``TrajectoryError`` unless the given waypoints ``(K, 2)`` are finite, within
+    ``max_coordinate_m`` of the origin on each axis and at most ``max_length_m`` long in total —
+    the bounds of a goal's waypoints, checked before anything is resampled."""
+    P = np.asarray(points_xy, dtype=float)[:, :2]
+    if not np.isfinite(P).all():
+        raise TrajectoryError("waypoints must be finite")
+    if len(P) and np.abs(P).max() > max_coordinate_m:
+        k, axis = np.unravel_index(int(np.argmax(np.abs(P))), P.shape)
+        raise TrajectoryError(f"waypoint {k} has {'xy'[axis]} = {P[k, axis]:.4g} m, beyond the "
+                              f"limit of +-{max_coordinate_m:g} m")
+    length = float(np.hypot(*np.diff(P, axis=0).T).sum()) if len(P) > 1 else 0.0
+    if length > max_length_m:
+        raise TrajectoryError(f"waypoints are {length:.4g} m long, above the limit of {max_length_m:g} m")
+
+
+def resample(points, spacing: float = SPACING_M, max_points: int = MAX_RESAMPLED_POINTS) -> np.ndarray:
     """Resample a polyline ``(K, 2|3)`` to spacing <= ``spacing`` (m), keeping every vertex.
 
     Each segment is split evenly, so corners stay exact; zero-length segments are dropped.
     Headings (output column 2) are recomputed along the path; the heading at a corner vertex is
-    that of the incoming segment, the next waypoint already has the outgoing one.
+    that of the incoming segment, the next waypoint already has the outgoing one. More than
+    ``max_points`` waypoints raise ``TrajectoryError`` before they are made.
     """
     if spacing <= 0:
         raise TrajectoryError(f"spacing must be > 0, got {spacing}")
     P = np.asarray(points, dtype=float)[:, :2]
     if len(P) < 2:
         raise TrajectoryError("a reference needs at least two points")
+    if not np.isfinite(P).all():
+        raise TrajectoryError("a reference needs finite points")
+    counts = [math.ceil(np.hypot(*(b - a)) / spacing - 1e-9) for a, b in zip(P[:-1], P[1:], strict=True)]
+    if 1 + sum(counts) > max_points:
+        raise TrajectoryError(f"resampled at {spacing:g} m the reference has {1 + sum(counts)} waypoints, "
+                              f"more than {max_points}")
     out = [P[:1]]
-    for a, b in zip(P[:-1], P[1:], strict=True):
-        n = math.ceil(np.hypot(*(b - a)) / spacing - 1e-9)
+    for a, b, n in zip(P[:-1], P[1:], counts, strict=True):
         if n == 0:
             continue
         f = np.arange(1, n + 1)[:, None] / n

@@ -3,7 +3,7 @@ robot contract (``docs/protocol.md``, "Robot endpoint"), the default workspace a
 The workspace type itself is :class:`unopush.core.workspace.Workspace`."""
 
 from unopush.endpoint.guard import DEFAULT_WORKSPACE, CommandGuard, GuardLimits, StateView, outside_reason, seq_of
-from unopush.endpoint.motion import Motion, polyline_length
+from unopush.endpoint.motion import Motion, command_timed_out, polyline_length
 
-__all__ = ["DEFAULT_WORKSPACE", "CommandGuard", "GuardLimits", "Motion", "StateView", "outside_reason",
-           "polyline_length", "seq_of"]
+__all__ = ["DEFAULT_WORKSPACE", "CommandGuard", "GuardLimits", "Motion", "StateView", "command_timed_out",
+           "outside_reason", "polyline_length", "seq_of"]

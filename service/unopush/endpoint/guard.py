@@ -20,7 +20,6 @@ Rules:
 
 from __future__ import annotations
 
-import json
 import threading
 import time
 from collections.abc import Callable
@@ -29,7 +28,7 @@ from dataclasses import dataclass
 from unopush.core.workspace import Workspace
 from unopush.endpoint.motion import polyline_length
 from unopush.errors import ProtocolError
-from unopush.protocol import EeCommand, EeCommandReply, LeaseReply, LeaseRequest, decode
+from unopush.protocol import EeCommand, EeCommandReply, LeaseReply, LeaseRequest, decode, parse_json
 
 # the default of both endpoints: the simulated Panda reaches all of it (``unopush bench reach``); a real
 # cell measures its own (docs/franka.md)
@@ -80,12 +79,14 @@ class StateView:
 
 
 def seq_of(raw: bytes) -> int:
-    """The ``seq`` of a possibly malformed command, -1 if there is none (for the refusal reply)."""
+    """The ``seq`` of a possibly malformed command, -1 if there is none (for the refusal reply); parsed
+    within the same size and depth limits as every message."""
     try:
-        seq = json.loads(raw).get("seq", -1)
-        return seq if isinstance(seq, int) and not isinstance(seq, bool) else -1
-    except Exception:  # noqa: BLE001 - best effort for the reply of a malformed command
+        obj = parse_json(raw)
+    except ProtocolError:
         return -1
+    seq = obj.get("seq", -1) if isinstance(obj, dict) else -1
+    return seq if isinstance(seq, int) and not isinstance(seq, bool) else -1
 
 
 class CommandGuard:

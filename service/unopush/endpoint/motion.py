@@ -1,7 +1,11 @@
 """The pusher's Cartesian motion: a 3D polyline followed at constant speed (pure Python, no I/O).
 
 A ``path`` command at push height starts from wherever the tip is; while retracted ("safe") the tip
-first travels lifted to points[0], descends, then follows the polyline."""
+first travels lifted to points[0], descends, then follows the polyline.
+
+The command timeout (moving too long without a new command: stop) guards a client that streams
+paths and died; a ``safe`` retract is the last command a client sends by design, so it is exempt
+(:func:`command_timed_out`), else the timeout would cut every retract short."""
 
 from __future__ import annotations
 
@@ -19,6 +23,7 @@ class Motion:
         self.status = "idle"       # idle | moving | done | stopped | fault
         self.reason = ""
         self.command_seq: int | None = None
+        self.kind: str | None = None  # of the latest motion: "path" or "safe"
 
     @property
     def moving(self) -> bool:
@@ -40,10 +45,10 @@ class Motion:
         if self.retracted:
             wps.append(np.array([p0[0], p0[1], self.pos[2]]))
         wps += [np.array([q[0], q[1], self.push_h]) for q in points]
-        self._go(wps, speed, seq)
+        self._go(wps, speed, seq, "path")
 
     def safe(self, speed: float, seq: int) -> None:
-        self._go([np.array([self.pos[0], self.pos[1], self.lift_h])], speed, seq)
+        self._go([np.array([self.pos[0], self.pos[1], self.lift_h])], speed, seq, "safe")
 
     def stop(self, reason: str = "", seq: int | None = None) -> None:
         self.waypoints = []
@@ -52,8 +57,8 @@ class Motion:
         if seq is not None:
             self.command_seq = seq
 
-    def _go(self, wps: list[np.ndarray], speed: float, seq: int) -> None:
-        self.waypoints, self.speed, self.command_seq = wps, speed, seq
+    def _go(self, wps: list[np.ndarray], speed: float, seq: int, kind: str) -> None:
+        self.waypoints, self.speed, self.command_seq, self.kind = wps, speed, seq, kind
         self.status, self.reason = "moving", ""
 
     def advance(self, dt: float) -> np.ndarray:
@@ -76,6 +81,13 @@ class Motion:
         if not self.waypoints:
             self.status = "done"
         return self.pos
+
+
+def command_timed_out(motion: Motion, active: bool, idle_s: float, timeout_s: float) -> bool:
+    """Whether the command timeout stops ``motion`` now: it is ``active`` (moving, or for the Franka
+    bridge still streaming), no command came for more than ``timeout_s`` (``idle_s`` so far; a
+    timeout of 0 is off), and it is not a ``safe`` retract."""
+    return active and timeout_s > 0 and idle_s > timeout_s and motion.kind != "safe"
 
 
 def polyline_length(points: list[list[float]], start_xy: tuple[float, float] | None = None) -> float:

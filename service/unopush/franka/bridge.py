@@ -13,9 +13,9 @@ come to rest while the path continues), never past the next waypoint, and held a
 than 20° until the trailing arm has reached it (so corners are not cut). The reference waits while
 the arm trails it by more than ``hold_lead_m``, so a slow arm (or a simulator slower than real
 time) follows the path, late.
-``stop``, lease loss, command timeout and a tracking error beyond ``max_tracking_error_m`` stop
-the arm with a ``CartesianStopMotion`` (falling back to ``robot.stop()`` + ``recover_from_errors()``).
-franky exceptions become
+``stop``, lease loss, command timeout (not during a ``safe`` retract) and a tracking error beyond
+``max_tracking_error_m`` stop the arm with a ``CartesianStopMotion`` (falling back to
+``robot.stop()`` + ``recover_from_errors()``). franky exceptions become
 :class:`~unopush.errors.EndpointError` here, are reported as status ``fault`` with the reason, and the
 bridge recovers (``recover_from_errors``, reconnect) instead of exiting.
 """
@@ -34,7 +34,7 @@ import numpy as np
 import zenoh
 
 from unopush.endpoint.guard import CommandGuard, GuardLimits
-from unopush.endpoint.motion import Motion
+from unopush.endpoint.motion import Motion, command_timed_out
 from unopush.errors import EndpointError
 from unopush.franka.config import FrankaConfig
 from unopush.protocol import ComponentStatus, EeCommand, EeState, EndpointInfo, Keys, WorkspaceRegion
@@ -334,8 +334,7 @@ class FrankaBridge:
             self._streaming = True
             self._corner = None
             self._next_stream_s = now
-        timeout = cfg.command_timeout_s
-        if (m.moving or self._streaming) and timeout > 0 and now - self._last_cmd_s > timeout:
+        if command_timed_out(m, m.moving or self._streaming, now - self._last_cmd_s, cfg.command_timeout_s):
             self._halt("command timeout")
         self._measure()
         if not self._streaming:

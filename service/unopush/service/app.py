@@ -36,6 +36,7 @@ from unopush.protocol import (
     ModelRequest,
     ObjectPose,
     ResultRequest,
+    clip,
     decode,
 )
 from unopush.service.config import ServiceConfig
@@ -59,6 +60,8 @@ class ControlService:
         self.keys = Keys(config.prefix)
         self.started = time.monotonic()
         self.store = ModelStore(config.store_dir)
+        for orphan in self.store.remove_stale_temp_files():
+            log.warning("removed %s, the temp file of a save that never finished", orphan)
         self.goals: OrderedDict[str, GoalRun] = OrderedDict()
         self.counters = {"goals_accepted": 0, "goals_rejected": 0, "succeeded": 0, "aborted": 0, "canceled": 0,
                          "reoptimisations": 0, "reoptimise_failures": 0}
@@ -118,16 +121,22 @@ class ControlService:
         log.info("goal %s rejected (%s): %s", goal_id, code, reason)
         return GoalReply(goal_id=goal_id, accepted=False, code=code, reason=reason).to_bytes()
 
-    async def on_send(self, payload: bytes | None) -> bytes:
-        try:
-            goal = decode(Goal, payload or b"")
-        except ProtocolError as exc:
-            return self._reject("?", "invalid", str(exc))
+    def _conflict(self, goal: Goal) -> bytes | None:
+        """The rejection of a goal whose id is taken or that would run beside another, else None."""
         if goal.goal_id in self.goals:
             return self._reject(goal.goal_id, "invalid", f"goal id {goal.goal_id!r} already used")
         running = self.active()
         if running:
             return self._reject(goal.goal_id, "busy", f"goal {running[0].goal.goal_id} is running; cancel it first")
+        return None
+
+    async def on_send(self, payload: bytes | None) -> bytes:
+        try:
+            goal = decode(Goal, payload or b"")
+        except ProtocolError as exc:
+            return self._reject("?", "invalid", str(exc))
+        if conflict := self._conflict(goal):
+            return conflict
         if goal.models.source == "model":
             exists = await asyncio.to_thread(self.store.exists, goal.models.name)
             if not exists:
@@ -140,14 +149,19 @@ class ControlService:
         if pose is None:
             return self._reject(goal.goal_id, "not_ready", "no object pose received yet")
         if goal.reference is not None:
-            try:
-                ref = build_reference(goal, np.array([pose.x, pose.y, pose.theta]))
+            try:  # bounded, but up to 20 000 waypoints to resample: not on the event loop
+                ref = await asyncio.to_thread(build_reference, goal, np.array([pose.x, pose.y, pose.theta]))
             except (ValueError, ModelError) as exc:
-                return self._reject(goal.goal_id, "invalid", f"reference: {exc}")
+                return self._reject(goal.goal_id, "invalid", clip(f"reference: {exc}"))
             reason = outside_workspace(ref, self.endpoint.workspace, margin_m=0.0)
             if reason:
                 return self._reject(goal.goal_id, "out_of_workspace", reason)
-        run = GoalRun(goal, self.ctx)
+        if conflict := self._conflict(goal):  # the awaits above let other goals in: check again
+            return conflict
+        try:
+            run = GoalRun(goal, self.ctx)
+        except ProtocolError as exc:
+            return self._reject(goal.goal_id, "invalid", str(exc))
         self.goals[goal.goal_id] = run
         while len(self.goals) > MAX_FINISHED_GOALS:
             oldest = next(iter(self.goals))
@@ -162,6 +176,7 @@ class ControlService:
         return GoalReply(goal_id=goal.goal_id, accepted=True, code="accepted").to_bytes()
 
     def _finished(self, run: GoalRun) -> None:
+        run.settle_unexpected(None if run.task is None or run.task.cancelled() else run.task.exception())
         if run.state in self.counters:
             self.counters[run.state] += 1
         self.az.put(self.keys.goal_status, self.goal_status().to_bytes())
@@ -176,7 +191,10 @@ class ControlService:
         for run in targets:
             run.cancel()
         await asyncio.wait([asyncio.ensure_future(r.done.wait()) for r in targets], timeout=5.0)
-        return CancelReply(cancelled=[r.goal.goal_id for r in targets]).to_bytes()
+        ended = [r.goal.goal_id for r in targets if r.done.is_set()]
+        running = [r.goal.goal_id for r in targets if not r.done.is_set()]
+        reason = f"still stopping after 5 s: {', '.join(running)}" if running else ""
+        return CancelReply(cancelled=ended, reason=clip(reason)).to_bytes()
 
     async def on_result(self, payload: bytes | None) -> bytes:
         req = decode(ResultRequest, payload or b"")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import math
 import time
 
 import numpy as np
@@ -18,11 +19,11 @@ import numpy as np
 from unopush.core import trajectories
 from unopush.core.gp import PushModels
 from unopush.errors import EndpointError, ModelError, SafetyStop, UnoPushError
-from unopush.protocol import Goal, GoalResult
+from unopush.protocol import Goal, GoalResult, clip
 from unopush.service.context import GoalContext
 from unopush.service.goal_config import goal_controller
 from unopush.service.models_phase import learn_models, load_models
-from unopush.service.records import RunRecord
+from unopush.service.records import RunRecord, run_folder
 from unopush.service.references import build_reference, outside_workspace
 from unopush.service.reoptimiser import Reoptimiser
 from unopush.service.tick_loop import TickLoop
@@ -33,6 +34,13 @@ log = logging.getLogger(__name__)
 
 # at most this many ticks (3 s at 20 Hz) are given to the final retract
 RETRACT_TICKS = 60
+
+
+def _uncancel() -> None:
+    """A cancel was handled (it ends the goal ``canceled``): clear it, so the wind-down's awaits run."""
+    task = asyncio.current_task()
+    if task is not None:
+        task.uncancel()
 
 
 class GoalRun:
@@ -46,7 +54,7 @@ class GoalRun:
         self.done = asyncio.Event()
         self.task: asyncio.Task | None = None
         self.started = time.monotonic()
-        self.record = RunRecord(goal.goal_id, ctx.config.runs_dir / goal.goal_id)
+        self.record = RunRecord(goal.goal_id, run_folder(ctx.config.runs_dir, goal.goal_id))
         self.controller = goal_controller(goal, ctx.config, ctx.endpoint.workspace)
         self.required_peers = ("endpoint",) + (("perception",) if ctx.peers.alive.get("perception") else ())
         self.loop = TickLoop(ctx, goal.goal_id, self.record, self.controller.config.mpc.kernel_precision,
@@ -81,19 +89,34 @@ class GoalRun:
         return None
 
     async def _run(self) -> None:
-        ctx, goal = self.ctx, self.goal
-        rng = self.controller.rng()
-        mae_mm = max_mm = None
-        status, reason, model_name = "succeeded", "", None
-        self.record.log("/goal", goal.to_dict())
-        ticker: Ticker = ctx.make_ticker()
+        """The goal from start to result. Nothing ends the task before the result is out: a failure in
+        any phase (even before the first command) ends the goal ``aborted`` with a reason, a cancel
+        ``canceled``, and the wind-down never raises, so the service is never left busy."""
         try:
+            ticker, outcome = await self._attempt()
+            await self._wind_down(ticker)
+            await self._publish(*outcome)
+        except BaseException as exc:  # a cancel during the record write, or a bug: the goal still ends
+            if not self.done.is_set():
+                self.settle_unexpected(exc)
+            raise
+
+    async def _attempt(self) -> tuple[Ticker | None, tuple]:
+        """Run the goal's phases; every exception becomes the outcome (status, reason, MAE, max error, model)."""
+        ctx, goal = self.ctx, self.goal
+        mae_mm = max_mm = model_name = ticker = None
+        try:
+            rng = self.controller.rng()
+            self.record.log("/goal", goal.to_dict())
+            ticker = ctx.make_ticker()
             await ctx.endpoint.acquire()
             models, model_name = await self._models(ticker, rng)
             if goal.reference is not None:
                 mae_mm, max_mm = await self._track(ticker, models, rng)
+            status, reason = "succeeded", ""
         except asyncio.CancelledError:
             status, reason = "canceled", "canceled by a client"
+            _uncancel()
         except (SafetyStop, EndpointError, ModelError) as exc:
             status, reason = "aborted", str(exc)
         except UnoPushError as exc:
@@ -101,18 +124,33 @@ class GoalRun:
         except Exception as exc:  # a bug must end the goal, not the service
             log.exception("goal %s crashed", goal.goal_id)
             status, reason = "aborted", f"internal error: {type(exc).__name__}: {exc}"
-        finally:
-            await ctx.endpoint.stop()
-            await self._retract(ticker)
-            await ctx.endpoint.release()
-        self.state = status
-        self.reason = reason
-        result = GoalResult(goal_id=goal.goal_id, status=status, reason=reason, mae_mm=mae_mm,
-                            max_error_mm=max_mm, steps=self.loop.ticks, duration_s=time.monotonic() - self.started,
-                            pose_source=self.loop.pose_source, record=str(self.record.folder), model=model_name,
-                            timing=self._timing())
-        await self._publish(result)
-        log.info("goal %s %s %s mae=%s", goal.goal_id, status, reason, mae_mm)
+        return ticker, (status, reason, mae_mm, max_mm, model_name)
+
+    async def _wind_down(self, ticker: Ticker | None) -> None:
+        """Stop, retract and release, each best effort: a failure or a second cancel here is logged and
+        the wind-down goes on, so the result is always published."""
+        endpoint = self.ctx.endpoint
+        for what, step in (("stop", endpoint.stop), ("retract", lambda: self._retract(ticker)),
+                           ("release", endpoint.release)):
+            try:
+                await step()
+            except asyncio.CancelledError:
+                log.warning("goal %s: cancel during the %s of the wind-down ignored", self.goal.goal_id, what)
+                _uncancel()
+            except Exception:  # noqa: BLE001 - the wind-down must reach the result
+                log.exception("goal %s: %s failed during the wind-down", self.goal.goal_id, what)
+
+    def _result(self, status: str, reason: str, mae_mm: float | None, max_mm: float | None,
+                model_name: str | None) -> GoalResult:
+        """The goal's result; values that would not validate (a huge reason, NaN) are cut or dropped."""
+        def finite(v: float | None) -> float | None:
+            return v if v is not None and math.isfinite(v) else None
+
+        return GoalResult(goal_id=self.goal.goal_id, status=status, reason=clip(reason), mae_mm=finite(mae_mm),
+                          max_error_mm=finite(max_mm), steps=self.loop.ticks,
+                          duration_s=time.monotonic() - self.started, pose_source=clip(self.loop.pose_source),
+                          record=str(self.record.folder), model=model_name,
+                          timing={k: v for k, v in self._timing().items() if math.isfinite(v)})
 
     def _timing(self) -> dict[str, float]:
         loop = self.loop
@@ -122,21 +160,48 @@ class GoalRun:
             "command_ms_p50": percentile(self.ctx.endpoint.recent_latencies(max(loop.ticks, 1)), 50),
         }
 
-    async def _publish(self, result: GoalResult) -> None:
+    async def _publish(self, status: str, reason: str, mae_mm: float | None, max_mm: float | None,
+                       model_name: str | None) -> None:
         """Write the run record, then publish the result (without a record when it could not be written)."""
+        self.state = status
+        self.reason = reason
+        result = self._result(status, reason, mae_mm, max_mm, model_name)
         try:
             await asyncio.to_thread(self.record.write, result.to_dict())
-        except OSError as exc:
+        except Exception as exc:  # noqa: BLE001 - OSError, or a plotting failure: the result goes out anyway
             log.error("could not write the run record of %s: %s", self.goal.goal_id, exc)
             result = result.model_copy(update={"record": None})
+        self._settle(result)
+        log.info("goal %s %s %s mae=%s", self.goal.goal_id, status, reason, mae_mm)
+
+    def settle_unexpected(self, exc: BaseException | None) -> None:
+        """End a goal whose task ended without a result (cancelled before it ran, or a bug): ``canceled``
+        or ``aborted`` with the reason, published; no record is written."""
+        if self.done.is_set():
+            return
+        if isinstance(exc, asyncio.CancelledError) or exc is None:
+            status, reason = "canceled", "canceled by a client"
+        else:
+            log.error("goal %s ended without a result: %r", self.goal.goal_id, exc)
+            status, reason = "aborted", clip(f"internal error: {type(exc).__name__}: {exc}")
+        self.state, self.reason = status, reason
+        self._settle(GoalResult(goal_id=self.goal.goal_id, status=status, reason=reason, steps=self.loop.ticks,
+                                duration_s=time.monotonic() - self.started))
+
+    def _settle(self, result: GoalResult) -> None:
+        """Make ``result`` the goal's end (never raises): kept for queries, published, memory released."""
         self.result = result
-        self.ctx.az.put(self.ctx.keys.goal_result(self.goal.goal_id), result.to_bytes())
+        self.record.release()  # a finished goal keeps its result, not its thousands of record messages
+        try:
+            self.ctx.az.put(self.ctx.keys.goal_result(self.goal.goal_id), result.to_bytes())
+        except Exception:  # noqa: BLE001 - a closing session: the goal/result queryable still has it
+            log.exception("could not publish the result of goal %s", self.goal.goal_id)
         self.done.set()
 
-    async def _retract(self, ticker: Ticker) -> None:
+    async def _retract(self, ticker: Ticker | None) -> None:
         """Retract the pusher and, in lockstep, keep the clock going until it is up (bounded)."""
         seq = await self.ctx.endpoint.retract()
-        if seq is None:
+        if seq is None or ticker is None:
             return
         for _ in range(RETRACT_TICKS):
             try:
@@ -157,7 +222,7 @@ class GoalRun:
 
     async def _track(self, ticker: Ticker, models: PushModels, rng: np.random.Generator) -> tuple[float, float]:
         ctx = self.ctx
-        reference = build_reference(self.goal, self._pose_xyt())
+        reference = await asyncio.to_thread(build_reference, self.goal, self._pose_xyt())
         reason = outside_workspace(reference, ctx.endpoint.workspace, margin_m=0.0)
         if reason:
             raise SafetyStop(reason)

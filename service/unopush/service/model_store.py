@@ -1,4 +1,10 @@
-"""Named push models on disk: one JSON file per model, written atomically (temp, fsync, rename)."""
+"""Named push models on disk: one JSON file per model, written atomically (temp, fsync, rename).
+
+A process killed during a save leaves its temp file (``.<name>.json.<random>.tmp``) behind, never a
+half model: the rename is the commit. The service removes such temp files when it starts, once they
+are older than ``STALE_TEMP_S`` (a save takes milliseconds; a younger one may belong to a save still
+running in another process), and touches nothing else.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +13,7 @@ import json
 import os
 import re
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +22,8 @@ from unopush.protocol import ModelSummary
 
 NAME_RE = re.compile(r"^[A-Za-z0-9_.\-]{1,64}$")
 STORE_FORMAT = "unopush.store/1"
+TEMP_GLOB = ".*.tmp"       # what atomic_write_bytes names its temp files
+STALE_TEMP_S = 60.0        # a temp file this old is an orphan of a killed save
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -38,6 +47,21 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         os.close(dir_fd)
 
 
+def remove_stale_temp_files(folder: Path, older_than_s: float = STALE_TEMP_S) -> list[Path]:
+    """Remove the temp files of ``atomic_write_bytes`` in ``folder`` older than ``older_than_s``
+    (orphans of killed saves); return what was removed. Models and other files are never touched."""
+    removed = []
+    now = time.time()
+    for path in Path(folder).glob(TEMP_GLOB):
+        try:
+            if path.is_file() and not path.is_symlink() and now - path.stat().st_mtime > older_than_s:
+                path.unlink()
+                removed.append(path)
+        except OSError:  # gone meanwhile, or not ours to remove: leave it
+            continue
+    return removed
+
+
 def checksum(model: dict[str, Any]) -> str:
     canonical = json.dumps(model, sort_keys=True, separators=(",", ":")).encode()
     return "sha256:" + hashlib.sha256(canonical).hexdigest()
@@ -48,6 +72,10 @@ class ModelStore:
 
     def __init__(self, root: Path):
         self.root = Path(root)
+
+    def remove_stale_temp_files(self, older_than_s: float = STALE_TEMP_S) -> list[Path]:
+        """Orphaned temp files of killed saves removed (the service calls this when it starts)."""
+        return remove_stale_temp_files(self.root, older_than_s)
 
     def _path(self, name: str) -> Path:
         if not NAME_RE.match(name):

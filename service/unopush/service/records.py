@@ -2,7 +2,9 @@
 ``result.json`` and ``path.png`` (reference vs. actual path).
 
 Messages are collected in memory during the run (a goal is a few thousand small messages) and
-written once at the end, in a worker thread, each file atomically.
+written once at the end, in a worker thread, each file atomically; then the goal releases them (a
+finished goal keeps only its result). The folder of a goal is always a direct child of the runs
+folder (:func:`run_folder`).
 """
 
 from __future__ import annotations
@@ -16,9 +18,23 @@ from typing import Any
 
 import numpy as np
 
+from unopush.errors import ProtocolError
 from unopush.service.model_store import atomic_write_bytes
 
 TOPICS = ("/reference", "/object_pose", "/command", "/feedback", "/result", "/goal")
+
+
+def run_folder(runs_dir: Path, goal_id: str) -> Path:
+    """``runs_dir/<goal_id>``, refused (ProtocolError) unless it names a folder directly inside
+    ``runs_dir``: a goal id like ``..`` or ``a/../..`` (or a symlink planted there) must never make the
+    service write elsewhere. Goal ids are restricted already (``protocol.GOAL_ID_PATTERN``); this
+    is the check at the point of use."""
+    root = Path(runs_dir).resolve()
+    folder = Path(runs_dir) / goal_id
+    if not goal_id or folder.resolve().parent != root or folder.name != goal_id:
+        raise ProtocolError(f"goal id {goal_id[:64]!r} does not name a folder inside the runs folder",
+                            field="goal_id")
+    return folder
 
 
 @dataclass
@@ -32,6 +48,12 @@ class RunRecord:
     def log(self, topic: str, data: dict[str, Any], stamp_s: float | None = None) -> None:
         t_ns = int((time.time() if stamp_s is None else stamp_s) * 1e9)
         self.messages.append((topic, t_ns, data))
+
+    def release(self) -> None:
+        """Drop the collected messages and paths (after the record is written, or when it never will be)."""
+        self.messages = []
+        self.actual_xy = []
+        self.reference_xy = None
 
     # -- writing (blocking: call in a worker thread) ----------------------------------------------
     def write(self, result: dict[str, Any]) -> Path:

@@ -1,4 +1,10 @@
-"""Goal reference specs (protocol) → reference trajectories (core), anchored and checked."""
+"""Goal reference specs (protocol) → reference trajectories (core), anchored and checked.
+
+A waypoint list is bounded (each coordinate within ``MAX_COORDINATE_M``, the whole polyline at most
+``MAX_REFERENCE_LENGTH_M`` long) before it is resampled, so a hostile goal cannot ask for petabytes of
+waypoints; building one can still take a while for 20 000 waypoints, so the service calls
+:func:`build_reference` in a worker thread.
+"""
 
 from __future__ import annotations
 
@@ -21,6 +27,7 @@ def build_reference(goal: Goal, object_pose_xyt: np.ndarray) -> trajectories.Ref
         ref = trajectories.letter(spec.letter, height=spec.height_m)
     else:
         xy = np.asarray([p[:2] for p in spec.points], dtype=float)
+        trajectories.check_polyline(xy)
         ref = trajectories.Reference(trajectories.resample(xy, trajectories.SPACING_M), trajectories.SPACING_M)
     if goal.resolved_anchor() == "object":
         ref = trajectories.anchor_at(ref, np.asarray(object_pose_xyt, dtype=float))
