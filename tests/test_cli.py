@@ -26,7 +26,8 @@ COMMANDS = [
 ]
 # commands whose own required arguments are given, so that only the unknown option is wrong
 WITH_REQUIRED = {("sim", "reset"): ["--object", "A"], ("franka",): ["--host", "h"], ("learn",): ["--save-as", "m"],
-                 ("models",): ["list"], ("objects", "random"): ["--out", "o"], ("track", "letter"): ["R"], ("track", "waypoints"): ["--file", "w.csv"]}
+                 ("models",): ["list"], ("objects", "random"): ["--out", "o"], ("track", "letter"): ["R"],
+                 ("track", "waypoints"): ["--file", "w.csv"]}
 
 
 class Started(AssertionError):

@@ -1,15 +1,22 @@
-"""Following one submitted goal: its feedback, its result, cancelling it."""
+"""Following one submitted goal: its feedback, its result, cancelling it.
+
+While a goal is followed the handle watches the service's liveliness token (``alive/service``): a
+service that dies or freezes takes its goals with it, so :meth:`GoalHandle.wait` stops at once with a
+``TransportError`` saying so, instead of waiting out its timeout."""
 
 from __future__ import annotations
 
 import json
 import logging
 import queue
+import threading
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from unopush.errors import GoalTimeout, ProtocolError, UnoPushError
+import zenoh
+
+from unopush.errors import GoalTimeout, ProtocolError, TransportError, UnoPushError
 from unopush.protocol import Goal, GoalFeedback, GoalResult, ResultRequest, decode
 
 if TYPE_CHECKING:
@@ -42,6 +49,14 @@ class GoalHandle:
             session.declare_subscriber(keys.goal_result(self.goal_id),
                                        lambda s: self._events.put(("res", s.payload.to_bytes()))),
         ]
+        self.service_gone = threading.Event()
+        self._subscribers.append(session.liveliness().declare_subscriber(keys.alive("service"),
+                                                                         self._on_service_token, history=True))
+
+    def _on_service_token(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.DELETE:
+            self.service_gone.set()
+            self._events.put(("gone", b""))
 
     def wait(self, timeout_s: float | None = None) -> GoalResult:
         """Block until the result (calling ``on_feedback`` meanwhile); GoalTimeout after ``timeout_s``."""
@@ -58,6 +73,9 @@ class GoalHandle:
                 return self._finish(decode(GoalResult, raw))
             if kind == "fb":
                 self._on_feedback(raw)
+            if self.service_gone.is_set():
+                raise TransportError(f"the service went away while goal {self.goal_id} was running (its liveliness "
+                                     f"token {self.client.keys.alive('service')} is gone); the goal is lost")
             if time.monotonic() >= next_poll:
                 next_poll = time.monotonic() + POLL_EVERY_S
                 if (polled := self._poll()) is not None:
