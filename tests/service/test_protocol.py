@@ -159,7 +159,7 @@ def goal_with(path: str, value) -> dict:
     (p.Goal, goal_with("mpc.horizon", "20"), "mpc.horizon"),
     (p.Goal, goal_with("mpc.samples", False), "mpc.samples"),
     (p.Goal, goal_with("mpc.seed", 1.0), "mpc.seed"),
-    (p.Goal, goal_with("models.pushes", 10.0), "models.pushes"),
+    (p.Goal, goal_with("models.pushes", 10.0), "models.learn.pushes"),
     (p.Goal, goal_with("speed_mps", "0.05"), "speed_mps"),
     (p.Goal, goal_with("speed_mps", True), "speed_mps"),
     (p.Goal, goal_with("max_duration_s", "600"), "max_duration_s"),

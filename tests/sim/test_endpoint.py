@@ -264,8 +264,8 @@ def test_a_reset_that_cannot_be_built_or_placed_changes_nothing(sim_proc, client
     empty = tmp_path / "empty.obj"
     empty.write_text("")
     cases = [
-        (dict(spec=mesh_spec("/etc/passwd")), "parts[0].file: PyBullet cannot load"),  # a file, not a mesh
-        (dict(spec=mesh_spec(str(empty))), "parts[0].file: PyBullet cannot load"),
+        (dict(spec=mesh_spec("/etc/passwd")), "parts[0].file: "),  # not a mesh: the spec check refuses it
+        (dict(spec=mesh_spec(str(empty))), "parts[0].file: "),
         (dict(object="X", pose=[5.0, 5.0, 0.0]), "pose: "),
         (dict(object="X", pose=[1e300, 0.0, 0.0]), "outside workspace on x"),
         (dict(object="X", pose=[0.0, 0.0, 1e300]), "theta"),
@@ -275,7 +275,8 @@ def test_a_reset_that_cannot_be_built_or_placed_changes_nothing(sim_proc, client
         rep = client.reset(**request)
         assert not rep.ok and needle in rep.reason, (request, rep.reason)
     after = client.truth()
-    assert (after.object, after.x, after.y, after.theta) == (before.object, before.x, before.y, before.theta)
+    assert after.object == before.object  # still the same object, where it was (resting: sub-nanometre creep)
+    assert max(abs(after.x - before.x), abs(after.y - before.y), abs(after.theta - before.theta)) < 1e-9
     assert sim_proc.alive and client.reset(object="X", pose=[0.0, 0.0, 0.0]).ok  # the scene still works
     rep = client.command("path", [[-0.1, 0.0], [-0.08, 0.0]], speed=0.05)
     assert rep.accepted, rep.reason
