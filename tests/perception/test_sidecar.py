@@ -122,18 +122,27 @@ def test_garbage_frames_are_counted_and_survived(router_endpoint, session, keys,
         w, h = CAM.width, CAM.height
         good = frame(0.01, 0.02, 0.3)
         hdr = image_header(1, 1.0, w, h)
-        pub.put(b"\x00" * 1000, attachment=json.dumps(hdr).encode())                                # wrong size
-        pub.put(good.tobytes(), attachment=json.dumps({**hdr, "encoding": "bgr8"}).encode())        # encoding
-        pub.put(b"", attachment=json.dumps(hdr).encode())                                           # empty
-        pub.put(good.tobytes())                                                                     # no attachment
-        pub.put(good.tobytes(), attachment=b"\xff\xfe not json")                                    # bad header
-        pub.put(good.tobytes(), attachment=json.dumps({**hdr, "schema": 7}).encode())               # schema
-        pub.put(good.tobytes()[:-w], attachment=json.dumps({**hdr, "height": h}).encode())          # short
-        deadline = time.monotonic() + 5
-        st = status(session, keys)
-        while st["counters"]["bad_frames"] < 7 and time.monotonic() < deadline:
-            time.sleep(0.05)
+        bad = [
+            (b"\x00" * 1000, json.dumps(hdr).encode()),                                  # wrong size
+            (good.tobytes(), json.dumps({**hdr, "encoding": "bgr8"}).encode()),          # encoding
+            (b"", json.dumps(hdr).encode()),                                             # empty
+            (good.tobytes(), None),                                                      # no attachment
+            (good.tobytes(), b"\xff\xfe not json"),                                      # bad header
+            (good.tobytes(), json.dumps({**hdr, "schema": 7}).encode()),                 # schema
+            (good.tobytes()[:-w], json.dumps({**hdr, "height": h}).encode()),            # short
+        ]
+        # one at a time: the sidecar keeps only the newest frame, so a burst on a loaded machine would
+        # replace frames before they are looked at (dropped, not bad)
+        for n, (payload, attachment) in enumerate(bad, start=1):
+            if attachment is None:
+                pub.put(payload)
+            else:
+                pub.put(payload, attachment=attachment)
+            deadline = time.monotonic() + 10
             st = status(session, keys)
+            while st["counters"]["bad_frames"] < n and time.monotonic() < deadline:
+                time.sleep(0.05)
+                st = status(session, keys)
         assert st["counters"]["bad_frames"] == 7, st
         assert st["counters"]["frames_in"] >= 7
         assert st["detail"]["last_bad_frame"], st
