@@ -407,8 +407,10 @@ class Goal(Message):
     client_id: Name = "anonymous"
     reference: ReferenceSpec | None
     # "object": the reference starts at the object's pose when tracking starts (default for shapes);
-    # "table": coordinates are absolute in the table frame (default for waypoint lists).
-    anchor: Literal["object", "table"] | None = None
+    # "table": coordinates are absolute in the table frame (default for waypoint lists);
+    # "auto": anchored at the object, then moved to where it keeps the largest margin to the workspace
+    # edge (up to 0.12 m, by the shortest shift) and, when closed, started at its waypoint nearest the object.
+    anchor: Literal["object", "table", "auto"] | None = None
     models: ModelSource = ModelSource(source="learn")
     online_update: bool = True
     mpc: MpcParams = MpcParams()

@@ -18,7 +18,7 @@ from unopush.protocol import DEFAULT_PREFIX, Keys, SimReset, SimResetReply, Trut
 from unopush.transport.session import DEFAULT_ENDPOINT, ZenohConfig, open_session
 
 from unopush_sim import spec as specs
-from unopush_sim.config import CameraConfig, SceneConfig, SimConfig
+from unopush_sim.config import WORKSPACES, CameraConfig, SceneConfig, SimConfig
 
 EXIT_OK, EXIT_REFUSED, EXIT_NO_SIM = 0, 1, 3
 QUERY_TIMEOUT_S = 10.0
@@ -61,6 +61,9 @@ def serve_parser() -> argparse.ArgumentParser:
     ap.add_argument("--command-timeout-s", type=float, default=d.command_timeout_s,
                     help="sim time without an accepted command while moving before a stop (0: off)")
     ap.add_argument("--arm-visible", action="store_true", help="draw the Panda in the camera image")
+    ap.add_argument("--workspace", choices=sorted(WORKSPACES), default="reach",
+                    help="where the pusher may go: the polygon of the arm's measured reach (default) or the "
+                    "former rectangle x in [-0.22, 0.18], y in [-0.30, 0.30] m")
     ap.add_argument("--log-level", default="WARNING")
     ap.set_defaults(mode="lockstep")
     return ap
@@ -69,7 +72,7 @@ def serve_parser() -> argparse.ArgumentParser:
 def config_from_args(a: argparse.Namespace) -> SimConfig:
     d = SimConfig()
     cam = replace(CameraConfig(), width=a.camera_width, height=a.camera_height, encoding=a.encoding)
-    scene = replace(SceneConfig(), camera=cam, arm_visible=a.arm_visible)
+    scene = replace(SceneConfig(), camera=cam, arm_visible=a.arm_visible, workspace=WORKSPACES[a.workspace])
     return replace(d, connect=a.connect, prefix=a.prefix, object=a.object_spec or a.object or d.object,
                    pose=tuple(a.pose), seed=a.seed, mode=a.mode, tick_s=a.tick_s,
                    lockstep_timeout_s=a.lockstep_timeout_s, lockstep_holder_timeout_s=a.lockstep_holder_timeout_s,

@@ -10,6 +10,20 @@ from unopush.endpoint.guard import DEFAULT_WORKSPACE
 from unopush.protocol import DEFAULT_PREFIX
 from unopush.transport.session import DEFAULT_ENDPOINT
 
+# The simulated Panda's reach as a convex polygon (table frame, m, counter-clockwise), from
+# `unopush bench reach` (tip walked by IK from home to within 1 mm at push and retract height; x on a
+# 2 cm grid): the largest x reached per row y = 0: 0.26, |y| = 0.1: 0.26, 0.2: 0.24, 0.25: 0.22,
+# 0.3: 0.20 m, each taken 1 cm in (the 0.25 rows then lie on the edge between 0.2 and 0.3); the -x side
+# is the straight x = -0.22 of the y = 0 row (the reach curves further -x at larger |y|: a straight
+# edge keeps the polygon convex). tests/sim/test_reach.py walks its vertices and edge midpoints.
+REACH_WORKSPACE = Workspace.polygon([
+    (-0.22, -0.30), (0.19, -0.30), (0.23, -0.20), (0.25, -0.10),
+    (0.25, 0.10), (0.23, 0.20), (0.19, 0.30), (-0.22, 0.30),
+])
+# the former default: the rectangle inside the reach (its +x edge from the |y| = 0.3 corners)
+RECTANGLE_WORKSPACE = DEFAULT_WORKSPACE
+WORKSPACES = {"reach": REACH_WORKSPACE, "rectangle": RECTANGLE_WORKSPACE}
+
 
 @dataclass(frozen=True)
 class CameraConfig:
@@ -36,7 +50,7 @@ class SceneConfig:
     table_center_x_m: float = -0.1
     arm: bool = True                 # False: a free kinematic pusher (physics-level tests)
     arm_visible: bool = False        # draw the Panda in the camera image (it can occlude the tag)
-    workspace: Workspace = DEFAULT_WORKSPACE  # where the pusher may go (table frame, m)
+    workspace: Workspace = REACH_WORKSPACE  # where the pusher may go (table frame, m); WORKSPACES names the choices
     camera: CameraConfig = field(default_factory=CameraConfig)
 
     @property

@@ -76,3 +76,64 @@ def test_push_at_a_polygon_edge_stays_inside_and_touches():
         assert HEXAGON.contains_points(step.path).all()
         world.step(step.path, step.speed_mps, cfg.tick_s)
     assert outcome is not None and outcome.touched and outcome.motion[0] < 0
+
+
+# the sim's default workspace: the polygon of the simulated Panda's reach (unopush_sim.config)
+REACH = Workspace.polygon([(-0.22, -0.30), (0.19, -0.30), (0.23, -0.20), (0.25, -0.10),
+                           (0.25, 0.10), (0.23, 0.20), (0.19, 0.30), (-0.22, 0.30)])
+
+
+def test_controls_all_round_an_object_at_the_reach_polygons_slanted_edge():
+    """Eight controls all round a disc near the slanted +x/+y edge: every one touches, every target stays
+    inside the polygon (less the execution margin) and no reposition moves the object."""
+    from unopush.core.synthetic import CYLINDER_X
+
+    cfg = ExecutionConfig(workspace=REACH)
+    world = SyntheticPushWorld(CYLINDER_X, pose_xyt=(0.15, 0.2, 0.0), pusher_xy=(0.0, 0.1),
+                               rng=np.random.default_rng(0))
+    ex = PushExecutor(cfg)
+    for a in np.linspace(0.0, 2 * np.pi, 9)[:-1]:
+        ex.start(np.array([a, 0.0]), world.pose, world.pusher)
+        for _ in range(600):
+            step = ex.tick(world.pose, world.pusher)
+            if step.finished is not None:
+                break
+            assert cfg.allowed_workspace.contains_points(step.path).all(), (a, step.path)
+            before = world.pose.copy()
+            world.step(step.path, step.speed_mps, cfg.tick_s)
+            if step.phase == "reposition":
+                assert np.hypot(*(world.pose[:2] - before[:2])) == 0.0, a
+        assert step.finished is not None and step.finished.touched, a
+
+
+def test_pull_in_moves_outside_points_radially_into_the_polygon():
+    ex = PushExecutor(ExecutionConfig(workspace=REACH))
+    pose = np.array([0.15, 0.2, 0.0])
+    q = np.array([0.27, 0.25])  # beyond the slanted edge
+    p = ex._pull_in(pose, q, 0.05)
+    assert ex.cfg.allowed_workspace.contains(*p)
+    v, w = q - pose[:2], p - pose[:2]
+    assert abs(v[0] * w[1] - v[1] * w[0]) < 1e-12 and 0.05 <= np.hypot(*w) < np.hypot(*v)  # same ray, nearer
+
+
+def test_an_approach_that_cannot_advance_ends_as_a_miss():
+    """The pusher held still (its line clamped at the edge): the control ends after max_line_ticks."""
+    cfg = ExecutionConfig(max_line_ticks=30)
+    ex = PushExecutor(cfg)
+    pose, pusher = np.array([0.0, 0.0, 0.0]), np.array([0.12, 0.0])
+    ex.start(np.array([0.0, 0.0]), pose, pusher)
+    steps = [ex.tick(pose, pusher) for _ in range(32)]
+    finished = [k for k, step in enumerate(steps) if step.finished is not None]
+    assert finished == [30] and not steps[30].finished.touched  # the line began at tick 0 (at P already)
+
+
+def test_abandon_and_forget_contacts():
+    ex = PushExecutor(ExecutionConfig())
+    ex.contact_radius_max = 0.05
+    assert ex.clear_radius() == 0.08
+    ex.start(np.array([0.0, 0.0]), np.zeros(3), np.array([0.0, -0.1]))
+    assert ex.busy
+    ex.abandon()
+    assert not ex.busy and ex.tick(np.zeros(3), np.zeros(2)).finished is None
+    ex.forget_contacts()
+    assert ex.clear_radius() == ex.cfg.virtual_radius_m

@@ -4,6 +4,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from unopush.core.dataset import PushDataset
+from unopush.core.execution import PushOutcome
 from unopush.core.mpc import MPCConfig
 from unopush.core.session import Tracker, TrackerConfig
 from unopush.core.synthetic import BOX_B, CYLINDER_X
@@ -18,24 +20,25 @@ class _Models:
     def copy(self):
         return self
 
+    def refit(self, dataset):
+        return self
+
 
 def _tracker(cfg: TrackerConfig) -> Tracker:
-    from unopush.core.dataset import PushDataset
-
     return Tracker(_Models(), circle(0.15), cfg=cfg, dataset=PushDataset())
 
 
 def test_recovery_arms_on_growing_error():
     tr = _tracker(TrackerConfig(recovery_controls=1))
     for e in (0.001, 0.003, 0.004):  # growing but below the bound
-        tr.error_m = e
+        tr.progress.error_m = e
         tr._check_runaway()
     assert tr._relax == 0
-    tr.error_m = 0.006  # above 5 mm and grew over the last 2 pushes
+    tr.progress.error_m = 0.006  # above 5 mm and grew over the last 2 pushes
     tr._check_runaway()
     assert tr._relax == 1 and tr.recoveries == 1
     tr._relax = 0
-    tr.error_m = 0.011  # above the hard bound: armed without a history
+    tr.progress.error_m = 0.011  # above the hard bound: armed without a history
     tr._check_runaway()
     assert tr._relax == 1 and tr.recoveries == 2
 
@@ -43,7 +46,7 @@ def test_recovery_arms_on_growing_error():
 def test_recovery_disabled():
     tr = _tracker(TrackerConfig(recovery_controls=0))
     for e in (0.004, 0.006, 0.008, 0.02):
-        tr.error_m = e
+        tr.progress.error_m = e
         tr._check_runaway()
     assert tr._relax == 0 and tr.recoveries == 0
 
@@ -71,8 +74,6 @@ def test_transfer_to_box_completes_with_recovery(seed):
 
 
 def test_forgetting_drops_only_transferred_samples():
-    from unopush.core.dataset import PushDataset
-
     ds = PushDataset(0.15)
     for a in (0.0, 0.2, 1.0):
         ds.append([a, 0.0], [0.005, 0.0, 0.0])  # transferred
@@ -102,3 +103,92 @@ def test_reposition_goes_the_other_way_round_at_the_workspace_edge():
     free = PushExecutor(ExecutionConfig())
     free.start(np.array([np.pi / 3, 0.0]), pose, pusher)
     assert free.tick(pose, pusher).path[-1, 0] > pusher[0]  # unbounded: the shorter way
+
+
+def _run_knocked(seed: int, knock_xy=(0.0, 0.05), cfg: TrackerConfig | None = None):
+    """X's models track a 0.2 m line on X; at 40 % of it the object is knocked by ``knock_xy`` (m)."""
+    from unopush.core.session import TickInput
+    from unopush.core.synthetic import SyntheticPushWorld
+    from unopush.core.synthetic_runs import TICK_S
+    from unopush.core.trajectories import anchor_at, letter
+
+    models = explore(CYLINDER_X, 10, seed)
+    world = SyntheticPushWorld(CYLINDER_X, rng=np.random.default_rng(seed + 200))
+    tr = Tracker(models.copy(), anchor_at(letter("I", 0.2), world.pose), MPCConfig(), None, True,
+                 np.random.default_rng(seed), cfg=cfg)
+    pose, pusher, knocked, errors = world.pose, world.pusher, None, []
+    while True:
+        out = tr.tick(TickInput(pose, pusher))
+        errors.append(out.error_m)
+        if out.phase in ("done", "failed"):
+            return tr, out, knocked, np.array(errors)
+        if knocked is None and out.progress > 0.4:
+            world.pose = world.pose + np.array([*knock_xy, 0.0])
+            knocked = tr.ticks
+        pose, pusher = world.step(out.path, out.speed_mps, TICK_S)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_an_object_knocked_off_the_path_is_brought_back(seed):
+    """Knocked 50 mm aside mid-run: the tracker steers it back and completes (the old loop aborted
+    at 30 mm); the push that saw the knock is not learned from."""
+    tr, out, knocked, errors = _run_knocked(seed)
+    assert out.phase == "done", out.failure
+    assert errors[knocked:].max() > 0.045
+    back = knocked + int(np.argmax(errors[knocked:] < 0.003))
+    assert errors[back] < 0.003 and back < len(errors) - 20  # back on the path well before the end
+    assert tr.disturbances >= 1
+
+
+def test_an_object_knocked_back_along_the_path_re_anchors():
+    tr, out, knocked, errors = _run_knocked(0, knock_xy=(-0.06, 0.02))
+    assert out.phase == "done", out.failure
+    assert tr.progress.reanchors >= 1
+
+
+def test_the_object_leaving_the_workspace_aborts_with_that_reason():
+    from unopush.core.execution import ExecutionConfig
+    from unopush.core.session import TickInput
+
+    ws = Workspace.rectangle((-0.22, 0.18), (-0.30, 0.30))
+    tr = Tracker(_Models(), circle(0.15), exec_cfg=ExecutionConfig(workspace=ws), cfg=TrackerConfig(),
+                 dataset=PushDataset())
+    out = tr.tick(TickInput(np.array([0.19, 0.0, 0.0]), np.array([0.0, 0.0])))
+    assert out.phase == "failed" and out.failure.startswith("object left the workspace: its centre (0.190, 0.000)")
+
+
+def test_no_progress_aborts_after_its_loop_time():
+    from unopush.core.session import TickInput
+
+    tr = _tracker(TrackerConfig(no_progress_s=1.0))
+    tr.exec.start = lambda *a, **k: False  # never moves: no MPC, no execution needed for this rule
+    tr._start_control = lambda pose, pusher: type("S", (), {"path": pusher[None], "speed_mps": 0.0})()
+    pose = np.array([0.0, 0.05, 0.0])  # 5 cm off the circle's start, never moving
+    outs = [tr.tick(TickInput(pose, np.zeros(2))) for _ in range(22)]
+    assert [o.phase for o in outs].index("failed") == 21  # 20 ticks x 0.05 s = 1 s without progress, then > 1 s
+    assert outs[-1].failure.startswith("no progress for 1 s of loop time: progress index 0/")
+
+
+def _outcome(motion, touched=True) -> PushOutcome:
+    zero = np.zeros(3)
+    return PushOutcome(np.array([0.5, 0.0]), zero, np.asarray(motion, float), np.asarray(motion, float), touched)
+
+
+def test_empty_pushes_end_in_a_re_approach_from_the_virtual_circle():
+    tr = _tracker(TrackerConfig(max_empty_pushes=3))
+    tr.exec.contact_radius_max = 0.05
+    tr._on_outcome(_outcome([0.004, 0.0, 0.0]))  # a real push
+    assert tr.pushes_done == 1 and tr.last_u is not None
+    tr._on_outcome(_outcome([0.0, 0.0, 0.0], touched=False))  # a miss
+    tr._on_outcome(_outcome([0.0004, 0.0002, 0.004]))  # "touched" (noise onset) but hardly moved: empty
+    assert tr.empty_pushes == 2 and tr.reapproaches == 0 and tr.last_u is None and len(tr.dataset) == 1
+    tr._on_outcome(_outcome([0.0002, 0.0, -0.002]))
+    assert tr.reapproaches == 1 and tr.empty_pushes == 0
+    assert tr.exec.contact_radius_max == 0.0 and tr.exec.clear_radius() == tr.exec.cfg.virtual_radius_m
+    assert tr.pushes_done == 1  # empty pushes are neither pushes nor data
+
+
+def test_a_disturbed_push_is_not_learned_from():
+    tr = _tracker(TrackerConfig())
+    tr._on_outcome(_outcome([0.004, 0.05, 0.1]))  # 50 mm in one 5 mm push: knocked
+    assert tr.disturbances == 1 and len(tr.dataset) == 0 and tr.pushes_done == 1

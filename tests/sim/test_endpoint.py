@@ -10,9 +10,9 @@ import time
 import cv2
 import numpy as np
 import pytest
-from unopush.endpoint import DEFAULT_WORKSPACE
 from unopush.protocol import CameraInfo, ComponentStatus, decode
 from unopush_sim import spec as specs
+from unopush_sim.config import REACH_WORKSPACE
 
 from tests.support.endpoint_client import EndpointTestClient
 from tests.support.processes import BIN
@@ -45,8 +45,8 @@ def test_status_describes_the_endpoint(client, mod_keys):
     st = decode(ComponentStatus, client.query(mod_keys.status("endpoint")))
     info = st.endpoint
     assert info.kind == "sim" and info.mode == "lockstep" and st.detail["object"] == "X"
-    assert info.workspace.to_workspace() == DEFAULT_WORKSPACE
-    assert (info.workspace.x, info.workspace.y) == ([-0.22, 0.18], [-0.30, 0.30])  # bounds for old readers
+    assert info.workspace.to_workspace() == REACH_WORKSPACE  # the polygon of the arm's reach
+    assert (info.workspace.x, info.workspace.y) == ([-0.22, 0.25], [-0.30, 0.30])  # bounds for old readers
     assert info.push_height_m > 0 and info.pusher_radius_m > 0 and info.speed_limit_mps == 0.1
     assert info.tick_s == 0.05 and info.command_timeout_s == 30.0 and info.retract_m == 0.1  # as sim_proc starts it
     assert not {"workspace", "kind", "mode"} & set(st.detail)  # typed now, not in the free-form detail
@@ -106,6 +106,8 @@ def test_refusals_move_nothing(client, mod_router, mod_keys):
     cases = [
         (client.command("path", [[0.5, 0.0]]), "outside workspace on x"),
         (client.command("path", [[0.0, 0.9]]), "outside workspace on y"),
+        # within the polygon's bounds (x <= 0.25 m), beyond its slanted edge at the +x, +y corner
+        (client.command("path", [[0.0, 0.0], [0.24, 0.28]]), "outside workspace"),
         (client.command("path", [[0.0, 0.0]], speed=0.5), "speed 0.5 above limit 0.1"),
         (client.raw_command(b"{not json"), "not valid JSON"),
         (client.raw_command(b'{"schema": 1, "seq": 99, "client_id": "tester", "kind": "path", "bogus": 1}'),

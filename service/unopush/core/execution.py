@@ -68,6 +68,9 @@ class ExecutionConfig:
     workspace: Workspace | None = None  # where the pusher can go (the endpoint's); None: unbounded
     workspace_margin_m: float = EXECUTION_MARGIN_M  # keep pusher targets this far inside the workspace
     max_reposition_ticks: int = 200  # a reposition that never arrives ends the control as a miss
+    # an approach and push that take this long (the pusher held at the workspace edge, its line blocked)
+    # end the control: a miss before motion onset, a push after it (the 0.12 m approach takes 48 ticks)
+    max_line_ticks: int = 200
 
     @cached_property
     def allowed_workspace(self) -> Workspace | None:
@@ -141,6 +144,15 @@ class PushExecutor:
         self.u: np.ndarray | None = None
         self.contact_radius_max = 0.0  # largest pusher-centre distance at motion onset seen (m)
 
+    def abandon(self) -> None:
+        """Drop the current control without an outcome (the caller moved the pusher elsewhere)."""
+        self.phase = "done"
+
+    def forget_contacts(self) -> None:
+        """Reposition on the full virtual circle again (the contacts seen may have been wrong, e.g. a
+        pusher working beside the object): the next normal execution starts at P = R(cos a, sin a)."""
+        self.contact_radius_max = 0.0
+
     def clear_radius(self) -> float:
         """Radius (m) of the circle the pusher travels on when repositioning: the virtual circle R,
         or less once contacts were seen (largest contact radius + ``clearance_m``)."""
@@ -195,6 +207,7 @@ class PushExecutor:
         self.line_dir = body_to_table_dir(pose, push_direction(self.u))
         self.pose_before = pose.copy()
         self.last_unmoved_s = 0.0
+        self.line_ticks = 0
         self.phase = "approach"
 
     def _moved(self, pose: np.ndarray) -> bool:
@@ -277,6 +290,9 @@ class PushExecutor:
                 return ExecStep(path, c.travel_speed_mps, "reposition")
             self._begin_line(pose, P)
         s = float(np.dot(pusher - self.line_start, self.line_dir))
+        self.line_ticks += 1
+        if self.line_ticks > c.max_line_ticks:
+            return self._finish(pose, pusher, touched=self.phase == "push")
         if self.phase == "approach" and self._moved(pose):
             self.phase = "push"
             self.contact_radius_max = max(self.contact_radius_max, float(np.hypot(*(pusher - pose[:2]))))

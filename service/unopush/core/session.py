@@ -14,8 +14,8 @@ from unopush.core.execution import ExecStep, ExecutionConfig, PushExecutor, Push
 from unopush.core.mpc import MPCConfig
 from unopush.core.mpc_reference import PreparedReference
 from unopush.core.planner import SamplingPlanner
-from unopush.core.se2 import nearest_waypoint
-from unopush.core.trajectories import Reference, point_to_polyline
+from unopush.core.progress import Progress
+from unopush.core.trajectories import Reference
 
 
 @dataclass
@@ -72,6 +72,10 @@ class Explorer:
                           len(self.dataset) / max(self.n_pushes, 1), 0.0,
                           None if self.exec.u is None else self.exec.u.copy())
 
+    def interrupt(self) -> None:
+        """Abandon the current push (the caller moved the pusher away); the next one is drawn afresh."""
+        self.exec.abandon()
+
     def tick(self, inp: TickInput) -> TickOutput:
         if self._state != "exploring":
             return self._out(None, inp.pusher_xy)
@@ -99,15 +103,36 @@ class Explorer:
 
 @dataclass(frozen=True)
 class TrackerConfig:
-    """Termination and safety: goal tolerance delta (m, position to the last waypoint, checked only
-    within ``goal_window`` waypoints of the end because references may be closed); run-away error
-    (m); consecutive no-contact pushes; tick limit. The progress window is ``MPCConfig.window``."""
+    """Termination, recovery and online update of the tracking session (docs/algorithm.md, "Sessions").
+
+    A deviation is corrected, never a reason to stop: the tracker aborts only when the object's
+    centre leaves the workspace (the pusher cannot get behind it any more), when it made no progress
+    for ``no_progress_s`` of loop time (ticks x ``ExecutionConfig.tick_s``, so lockstep runs repeat),
+    or after ``max_ticks``. The goal tolerance delta (m, position to the last waypoint) is checked only
+    within ``goal_window`` waypoints of the end because references may be closed. The progress window
+    is ``MPCConfig.window``."""
 
     goal_tolerance_m: float = 0.004
     goal_window: int = 3
-    runaway_error_m: float = 0.03
-    max_no_contact: int = 5
     max_ticks: int = 20000
+    # no progress: neither a progress index beyond the one of the last progress, nor an error (m) at
+    # least progress_error_m below the lowest since then, for no_progress_s (s of loop time)
+    no_progress_s: float = 30.0
+    progress_error_m: float = 0.002
+    # re-anchoring: with an error (m) above reanchor_error_m the nearest waypoint is also searched up to
+    # reanchor_back waypoints behind the progress index; the index moves back to it if that is at least
+    # progress_error_m nearer than the reference ahead (an object knocked back retraces the path)
+    reanchor_error_m: float = 0.02
+    reanchor_back: int = 30
+    # empty pushes: a control that never touched the object, or whose push moved it less than
+    # empty_translation_m and empty_rotation_rad (a pusher working beside the object, a noise onset),
+    # is not data; after max_empty_pushes of them in a row the next control re-approaches from the
+    # virtual circle (contact radius forgotten, normal execution with a reposition)
+    max_empty_pushes: int = 5
+    empty_translation_m: float = 0.001
+    empty_rotation_rad: float = 0.01
+    # a push that moved the object more than this (m) was disturbed (knocked, dragged): not data
+    max_sample_motion_m: float = 0.015
     # run-away recovery (deviation, docs/algorithm.md): when the error at the end of a push exceeds
     # recovery_error_m and grew over the last recovery_growth pushes (or exceeds recovery_hard_m),
     # the next recovery_controls controls are chosen and executed without the smoothness
@@ -135,7 +160,8 @@ class Tracker:
     ``models`` must offer ``forward``, ``inverse`` and ``refit(dataset)``; ``dataset`` defaults to
     the models' own. After each touched push with ``online_update`` the sample is added with the
     epsilon rule and the models are refitted with fixed hyper-parameters; re-optimising them is
-    left to the caller (``tracker.models.fit(tracker.dataset)``), off the loop.
+    left to the caller (``tracker.models.fit(tracker.dataset)``), off the loop. Deviations are
+    corrected, not aborted on (``TrackerConfig``; progress and re-anchoring in ``core.progress``).
     """
 
     def __init__(self, models, reference: Reference | np.ndarray, mpc_cfg: MPCConfig | None = None,
@@ -159,20 +185,34 @@ class Tracker:
         if self.cfg.update_epsilon is not None:
             self.dataset.epsilon = float(self.cfg.update_epsilon)
         self.dataset.mark_transferred()
-        self.progress_index = 0
+        c = self.cfg
+        self.progress = Progress(self.ref, self.mpc_cfg.window, self.mpc_cfg.angle_weight,
+                                 reanchor_error_m=c.reanchor_error_m, reanchor_back=c.reanchor_back,
+                                 progress_error_m=c.progress_error_m)
         self.pushes_done = 0
-        self.no_contact = 0
+        self.empty_pushes = 0  # in a row: missed, or pushed without moving the object
         self.ticks = 0
         self.path: list[np.ndarray] = []
         self.outcomes: list[PushOutcome] = []
         self.last_u: np.ndarray | None = None
         self.state = "tracking"
         self.failure: str | None = None
-        self.error_m = 0.0
         self.mpc_result = None
         self._push_errors: list[float] = []  # error (m) at the end of each touched push
         self._relax = 0  # controls left to choose without the smoothness constraints
         self.recoveries = 0
+        self.reapproaches = 0   # re-approaches from the virtual circle after empty pushes
+        self.disturbances = 0   # pushes whose motion was too large to be data
+        self.interruptions = 0  # controls abandoned from outside (the loop backing off while blind)
+
+    @property
+    def progress_index(self) -> int:
+        return self.progress.index
+
+    @property
+    def error_m(self) -> float:
+        """Distance (m) of the object to the reference ahead of the progress index."""
+        return self.progress.error_m
 
     def _out(self, path, speed) -> TickOutput:
         M = len(self.ref)
@@ -184,62 +224,101 @@ class Tracker:
         self.state, self.failure = "failed", reason
         return self._out(_hold(pusher), 0.0)
 
+    def interrupt(self) -> None:
+        """Abandon the current control (the caller moved the pusher away, e.g. while no pose came):
+        the next control is planned afresh and executed normally, with a reposition."""
+        if self.exec.busy:
+            self.exec.abandon()
+            self.interruptions += 1
+        self.last_u = None
+
     def tick(self, inp: TickInput) -> TickOutput:
         if self.state != "tracking":
             return self._out(_hold(inp.pusher_xy), 0.0)
         pose = np.asarray(inp.object_pose, dtype=float)
-        c, M = self.cfg, len(self.ref)
         self.ticks += 1
         self.path.append(pose.copy())
-        window = self.mpc_cfg.window
-        j = nearest_waypoint(pose, self.ref, self.progress_index, window, self.mpc_cfg.angle_weight)
-        self.progress_index = max(self.progress_index, j)
-        lo = max(self.progress_index - 1, 0)
-        self.error_m = float(point_to_polyline(pose[None, :2], self.ref[lo:self.progress_index + window])[0])
-        if self.progress_index >= M - 1 or (
-            self.progress_index >= M - 1 - c.goal_window
-            and np.hypot(*(pose[:2] - self.ref[-1, :2])) < c.goal_tolerance_m
-        ):
+        self.progress.update(pose)
+        if self._reached_goal(pose):
             self.state = "done"
             return self._out(_hold(inp.pusher_xy), 0.0)
-        if self.error_m > c.runaway_error_m:
-            return self._fail(f"run-away: error {self.error_m * 1e3:.1f} mm above "
-                              f"{c.runaway_error_m * 1e3:.0f} mm", inp.pusher_xy)
-        if self.ticks > c.max_ticks:
-            return self._fail(f"max ticks ({c.max_ticks}) reached", inp.pusher_xy)
+        reason = self._abort_reason(pose)
+        if reason:
+            return self._fail(reason, inp.pusher_xy)
         step = self.exec.tick(pose, inp.pusher_xy) if self.exec.busy else None
         if step is not None and step.finished is not None:
             self._on_outcome(step.finished)
-            if self.no_contact >= c.max_no_contact:
-                return self._fail(f"no contact for {self.no_contact} pushes", inp.pusher_xy)
         if not self.exec.busy:
-            u_prev = self.last_u
-            if self._relax > 0:
-                self._relax -= 1
-                u_prev = None
-            planner = self._planner
-            if c.far_lookahead > 0 and self.error_m > c.far_error_m:
-                planner = self._far_planner
-            self.mpc_result = planner.plan(pose, self.progress_index, self.models, self.rng, u_prev)
-            self.exec.start(self.mpc_result.control, pose, inp.pusher_xy, u_prev)
-            step = self.exec.tick(pose, inp.pusher_xy)
+            step = self._start_control(pose, inp.pusher_xy)
         return self._out(step.path, step.speed_mps)
+
+    def _reached_goal(self, pose: np.ndarray) -> bool:
+        c, M, j = self.cfg, len(self.ref), self.progress_index
+        return j >= M - 1 or (j >= M - 1 - c.goal_window
+                              and np.hypot(*(pose[:2] - self.ref[-1, :2])) < c.goal_tolerance_m)
+
+    def _abort_reason(self, pose: np.ndarray) -> str | None:
+        """Why tracking must stop now (each reason names its rule), else None."""
+        c = self.cfg
+        ws = self.exec.cfg.workspace
+        if ws is not None and not ws.contains(pose[0], pose[1]):
+            return (f"object left the workspace: its centre ({pose[0]:.3f}, {pose[1]:.3f}) m is outside the "
+                    "region the pusher can reach")
+        stalled_s = self.progress.ticks_without_progress * self.exec.cfg.tick_s
+        if stalled_s > c.no_progress_s:
+            M = len(self.ref)
+            return (f"no progress for {c.no_progress_s:.0f} s of loop time: progress index "
+                    f"{self.progress_index}/{M - 1}, error {self.error_m * 1e3:.1f} mm, object at "
+                    f"({pose[0]:.3f}, {pose[1]:.3f}) m")
+        if self.ticks > c.max_ticks:
+            return f"max ticks ({c.max_ticks}) reached"
+        return None
+
+    def _start_control(self, pose: np.ndarray, pusher: np.ndarray) -> ExecStep:
+        c = self.cfg
+        u_prev = self.last_u
+        if self._relax > 0:
+            self._relax -= 1
+            u_prev = None
+        planner = self._planner
+        if c.far_lookahead > 0 and self.error_m > c.far_error_m:
+            planner = self._far_planner
+        self.mpc_result = planner.plan(pose, self.progress_index, self.models, self.rng, u_prev)
+        self.exec.start(self.mpc_result.control, pose, pusher, u_prev)
+        return self.exec.tick(pose, pusher)
+
+    def _is_empty(self, o: PushOutcome) -> bool:
+        c = self.cfg
+        return not o.touched or (float(np.hypot(*o.motion[:2])) < c.empty_translation_m
+                                 and abs(float(o.motion[2])) < c.empty_rotation_rad)
 
     def _on_outcome(self, o: PushOutcome) -> None:
         self.outcomes.append(o)
-        if not o.touched:
-            self.no_contact += 1
-            self.last_u = None  # a missed push: execute the next control normally
+        if self._is_empty(o):
+            self._on_empty_push()
             return
-        self.no_contact = 0
+        self.empty_pushes = 0
         self.pushes_done += 1
         self.last_u = o.u.copy()
         self._check_runaway()
+        if float(np.hypot(*o.motion[:2])) > self.cfg.max_sample_motion_m:
+            self.disturbances += 1  # knocked or dragged while pushed: the motion is not this control's
+            return
         if self.online_update:
             c = self.cfg
             forget = c.forget_radius if c.forget_after > 0 and self.pushes_done >= c.forget_after else None
             self.dataset.add(o.u, o.motion, forget)
             self.models.refit(self.dataset)
+
+    def _on_empty_push(self) -> None:
+        """A missed or empty push: execute the next control normally; after ``max_empty_pushes`` in a
+        row re-approach from the virtual circle (the pusher may be working beside the object)."""
+        self.empty_pushes += 1
+        self.last_u = None
+        if self.empty_pushes >= max(int(self.cfg.max_empty_pushes), 1):
+            self.exec.forget_contacts()
+            self.empty_pushes = 0
+            self.reapproaches += 1
 
     def _check_runaway(self) -> None:
         """Arm the recovery (see ``TrackerConfig``) from the error at the end of this push."""

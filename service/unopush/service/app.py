@@ -141,7 +141,7 @@ class ControlService:
             return self._reject(goal.goal_id, "not_ready", "no object pose received yet")
         if goal.reference is not None:
             try:
-                ref = build_reference(goal, np.array([pose.x, pose.y, pose.theta]))
+                ref = build_reference(goal, np.array([pose.x, pose.y, pose.theta]), self.endpoint.workspace)
             except (ValueError, ModelError) as exc:
                 return self._reject(goal.goal_id, "invalid", f"reference: {exc}")
             reason = outside_workspace(ref, self.endpoint.workspace, margin_m=0.0)

@@ -24,6 +24,12 @@ class LoopConfig:
     clock: Literal["wall", "lockstep"] = "wall"
     pose_stale_s: float = 0.3             # wall clock: an older pose stops the pusher and aborts the goal
     lockstep_pose_wait_s: float = 2.0     # lockstep: how long to wait for the pose of a tick (wall s)
+    # lockstep pose dropouts (unopush.service.pose_dropout): ticks without their pose first reuse the
+    # last pose, then the pusher backs off away from the object and waits, then the goal aborts
+    pose_hold_ticks: int = 5              # ticks that reuse the last pose
+    pose_backoff_ticks: int = 15          # further ticks backed off, waiting for a pose, before the abort
+    pose_backoff_m: float = 0.03          # m, straight away from the object's last position, at travel speed
+    occlusion_radius_m: float = 0.15      # m: a pusher this close to the object's centre probably hides its tag
     lockstep_clock_timeout_s: float = 5.0  # lockstep: no clock tick for this long aborts the goal (wall s)
     command_timeout_s: float = 1.0        # a command the endpoint does not answer within this aborts
     reoptimise_every: int = 10            # re-optimise GP hyper-parameters every N online updates (0: never)

@@ -76,8 +76,12 @@ class GoalRun:
         lost = self.abort_reason or self.ctx.peers.lost(self.required_peers)
         if lost:
             return lost
-        if time.monotonic() - self.started > self.goal.max_duration_s:
-            return f"goal exceeded its max duration of {self.goal.max_duration_s:.0f} s"
+        # lockstep: sim time, so whether a run finishes does not depend on the machine's load
+        sim_s = self.loop.lockstep_elapsed_s
+        elapsed_s = time.monotonic() - self.started if sim_s is None else sim_s
+        if elapsed_s > self.goal.max_duration_s:
+            clock = "wall-clock" if sim_s is None else "sim"
+            return f"goal exceeded its max duration of {self.goal.max_duration_s:.0f} s ({clock} time)"
         return None
 
     async def _run(self) -> None:
@@ -157,7 +161,7 @@ class GoalRun:
 
     async def _track(self, ticker: Ticker, models: PushModels, rng: np.random.Generator) -> tuple[float, float]:
         ctx = self.ctx
-        reference = build_reference(self.goal, self._pose_xyt())
+        reference = build_reference(self.goal, self._pose_xyt(), ctx.endpoint.workspace)
         reason = outside_workspace(reference, ctx.endpoint.workspace, margin_m=0.0)
         if reason:
             raise SafetyStop(reason)

@@ -5,11 +5,17 @@ from __future__ import annotations
 import numpy as np
 
 from unopush.core import trajectories
+from unopush.core.placement import place_inside
 from unopush.core.workspace import GOAL_MARGIN_M, Workspace
 from unopush.protocol import Goal
 
 
-def build_reference(goal: Goal, object_pose_xyt: np.ndarray) -> trajectories.Reference:
+def build_reference(goal: Goal, object_pose_xyt: np.ndarray,
+                    workspace: Workspace | None = None) -> trajectories.Reference:
+    """The goal's reference in the table frame: as given (``table``), starting at the object's pose
+    (``object``), or (``auto``) anchored at the object, then moved to where it keeps the largest margin
+    to the workspace edge and, when closed, re-started at its waypoint nearest the object
+    (``unopush.core.placement``; without a known workspace ``auto`` is ``object``)."""
     spec = goal.reference
     if spec is None:
         raise ValueError("goal has no reference")
@@ -22,8 +28,12 @@ def build_reference(goal: Goal, object_pose_xyt: np.ndarray) -> trajectories.Ref
     else:
         xy = np.asarray([p[:2] for p in spec.points], dtype=float)
         ref = trajectories.Reference(trajectories.resample(xy, trajectories.SPACING_M), trajectories.SPACING_M)
-    if goal.resolved_anchor() == "object":
-        ref = trajectories.anchor_at(ref, np.asarray(object_pose_xyt, dtype=float))
+    pose = np.asarray(object_pose_xyt, dtype=float)
+    anchor = goal.resolved_anchor()
+    if anchor in ("object", "auto"):
+        ref = trajectories.anchor_at(ref, pose)
+    if anchor == "auto" and workspace is not None:
+        ref = place_inside(ref, workspace, pose[:2])
     return ref
 
 

@@ -20,6 +20,7 @@ from unopush.core.workspace import clamp_to_workspace
 from unopush.errors import SafetyStop
 from unopush.protocol import EeState, GoalFeedback, ObjectPose
 from unopush.service.context import GoalContext
+from unopush.service.pose_dropout import PoseDropout
 from unopush.service.records import RunRecord
 from unopush.service.reoptimiser import Reoptimiser
 from unopush.service.ticker import Tick, Ticker
@@ -27,8 +28,7 @@ from unopush.service.timing import TimingSeries
 
 log = logging.getLogger(__name__)
 
-# how many consecutive lockstep ticks may come without a fresh pose before the goal aborts
-MAX_MISSED_POSES = 5
+
 class TickLoop:
     def __init__(self, ctx: GoalContext, goal_id: str, record: RunRecord, kernel_precision: str,
                  stop_reason: Callable[[], str | None]):
@@ -38,33 +38,51 @@ class TickLoop:
         self.kernel_precision = kernel_precision  # what the MPC is configured to run its rollouts in
         self.stop_reason = stop_reason            # why the goal must stop now, checked before every tick
         self.ticks = 0
+        self.first_tick_s: float | None = None    # time of the goal's first tick (sim time in lockstep)
+        self.last_tick_s: float | None = None
+        self._lockstep = False
         self.pose_source = ""
         self.compute_ms = TimingSeries()
         self.pose_age_ms = TimingSeries()
         self.rollout_precision: str | None = None  # what the MPC's rollouts run in (float32 check)
         self._error_sum_m = 0.0  # running MAE for feedback (distance to the reference per tracking tick)
         self._error_n = 0
+        loop_cfg = ctx.config.loop
+        self.dropout = PoseDropout(loop_cfg.pose_hold_ticks, loop_cfg.pose_backoff_ticks, loop_cfg.pose_backoff_m,
+                                   loop_cfg.occlusion_radius_m)
+
+    @property
+    def lockstep_elapsed_s(self) -> float | None:
+        """Sim time (s) since the goal's first lockstep tick; None before it or on the wall clock."""
+        if self.first_tick_s is None or self.last_tick_s is None or not self._lockstep:
+            return None
+        return self.last_tick_s - self.first_tick_s
 
     async def drive(self, stepper: Explorer | Tracker, ticker: Ticker, phase: str,
                     reoptimiser: Reoptimiser | None = None) -> None:
         """Tick ``stepper`` until it is done; its failure, a stop reason or a safety rule raises
         ``SafetyStop``. ``phase`` ("exploring" or "tracking") is the goal state the feedback reports."""
         ctx = self.ctx
-        missed = 0
         while True:
             reason = self.stop_reason()
             if reason:
                 raise SafetyStop(reason)
             tick = await ticker.next()
+            self._note_time(tick)
             try:
-                pose, missed = await self._fresh_pose(tick, missed)
+                pose, fresh = await self._tick_pose(tick)
                 ee = await self._tick_state(tick)
                 if ee is None:
                     raise SafetyStop("no end-effector state from the endpoint")
+                pusher = np.array(ee.position[:2])
+                if not fresh and self._blind_tick(stepper, pose, pusher) != "hold":
+                    await self._back_off(tick)
+                    self.ticks += 1
+                    continue
                 self.pose_source = pose.source
                 self.pose_age_ms.add(max(0.0, (time.time() - pose.publish_wall_s) * 1e3))
-                inp = TickInput(object_pose=np.array([pose.x, pose.y, pose.theta]),
-                                pusher_xy=np.array(ee.position[:2]), time_s=tick.time_s)
+                inp = TickInput(object_pose=np.array([pose.x, pose.y, pose.theta]), pusher_xy=pusher,
+                                time_s=tick.time_s)
                 adopt = None if reoptimiser is None else await reoptimiser.take(self.ticks, tick.lockstep)
                 t0 = time.perf_counter()
                 out: TickOutput = await asyncio.to_thread(self._tick_in_thread, stepper, inp, adopt)
@@ -83,23 +101,49 @@ class TickLoop:
             if out.done:
                 return
 
-    async def _fresh_pose(self, tick: Tick, missed: int) -> tuple[ObjectPose, int]:
+    def _note_time(self, tick: Tick) -> None:
+        self._lockstep = tick.lockstep
+        if self.first_tick_s is None:
+            self.first_tick_s = tick.time_s
+        self.last_tick_s = tick.time_s
+
+    async def _tick_pose(self, tick: Tick) -> tuple[ObjectPose, bool]:
+        """The tick's pose and whether it is fresh; in lockstep the last pose (not fresh) when the tick's
+        did not come, so the caller can bridge the dropout (``pose_dropout``)."""
         loop_cfg = self.ctx.config.loop
         poses = self.ctx.poses
         if tick.lockstep:
             pose = await poses.wait_for(lambda p: p.stamp_s >= tick.time_s - 1e-6 and p.quality.ok,
                                         loop_cfg.lockstep_pose_wait_s)
-            if pose is None:
-                missed += 1
-                if missed > MAX_MISSED_POSES or poses.value is None:
-                    raise SafetyStop(f"no pose for {missed} lockstep ticks (perception or sim stalled)")
-                return poses.value, missed  # reuse the newest pose for a few ticks
-            return pose, 0
+            if pose is not None:
+                self.dropout.seen()
+                return pose, True
+            if poses.value is None:
+                raise SafetyStop("no pose for this lockstep tick and none before (perception or sim stalled)")
+            return poses.value, False
         current = poses.current
         if current is None or current.age_s > loop_cfg.pose_stale_s:
             age = "never" if current is None else f"{current.age_s:.2f} s ago"
             raise SafetyStop(f"object poses stale: last pose {age} (bound {loop_cfg.pose_stale_s} s)")
-        return current.value, 0
+        return current.value, True
+
+    def _blind_tick(self, stepper: Explorer | Tracker, last: ObjectPose, pusher: np.ndarray) -> str:
+        """A lockstep tick without its pose: hold (tick on with the last pose), back off (the current
+        control is abandoned), or abort with the dropout's reason."""
+        action = self.dropout.miss(pusher, (last.x, last.y))
+        if action == "abort":
+            raise SafetyStop(self.dropout.reason())
+        if action == "back_off" and self.dropout.missed == self.dropout.hold_ticks + 1:
+            stepper.interrupt()
+            log.info("goal %s: no pose for %d ticks, backing the pusher off", self.goal_id, self.dropout.missed)
+        return action
+
+    async def _back_off(self, tick: Tick) -> None:
+        """Send the pusher to the dropout's back-off point (again every tick: the endpoint's command timeout)."""
+        ctx = self.ctx
+        target = clamp_to_workspace(self.dropout.target[None], ctx.endpoint.workspace)
+        await ctx.endpoint.command("path", target.tolist(), ctx.config.controller.execution.travel_speed_mps,
+                                   tick.index)
 
     async def _tick_state(self, tick: Tick) -> EeState | None:
         """The end-effector state of this tick. In lockstep the sim publishes it just before the
