@@ -32,3 +32,21 @@ def test_a_polygon_workspace_is_checked_beyond_its_bounds():
     assert outside_workspace(waypoints((0.05, 0.05), (0.1, 0.1)), tri, margin_m=0.0) is None
     assert outside_workspace(waypoints((0.05, 0.05), (0.15, 0.1)), tri, margin_m=0.0) == (
         "reference leaves the workspace: waypoint (0.150, 0.100) m is outside the allowed polygon")
+
+
+def test_anchor_auto_moves_a_circle_away_from_the_nearer_edge():
+    from unopush.protocol import Goal
+    from unopush.service.references import build_reference
+
+    reach = Workspace.polygon([(-0.22, -0.30), (0.19, -0.30), (0.23, -0.20), (0.25, -0.10),
+                               (0.25, 0.10), (0.23, 0.20), (0.19, 0.30), (-0.22, 0.30)])
+    pose = np.array([-0.02, -0.15, 0.0])
+    spec = {"schema": 1, "goal_id": "a", "reference": {"kind": "circle", "radius_m": 0.15}}
+    anchored = build_reference(Goal(**spec), pose, reach)
+    auto = build_reference(Goal(**spec, anchor="auto"), pose, reach)
+    assert np.allclose(anchored.points[:, 0].min(), -0.17, atol=1e-3)  # 5 cm from the -x edge
+    assert auto.points[:, 0].min() > -0.14 and auto.points[:, 0].max() < 0.17  # 8.5 cm from both x edges
+    assert np.hypot(*(auto.points[0, :2] - pose[:2])) < 0.005  # still starts at the object
+    assert outside_workspace(auto, reach, margin_m=0.0) is None
+    # no workspace known: auto is object
+    assert np.array_equal(build_reference(Goal(**spec, anchor="auto"), pose, None).points, anchored.points)

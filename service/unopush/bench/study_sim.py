@@ -1,11 +1,13 @@
 """`unopush study sim [--json] [--objects A,B,C,D|SPEC.json,...] [--settings 1,2,3,4] [--N 10] [--Q 50] [--L 20]
-[--perception] [--radius 0.15] [--service-config FILE]`: the paper's transfer study on the PyBullet
-simulation, end to end.
+[--perception] [--radius 0.15] [--anchor auto|object] [--service-config FILE]`: the paper's transfer study on the
+PyBullet simulation, end to end.
 
 Starts the whole stack (router, lockstep sim, service; the perception sidecar with ``--perception``,
 otherwise the sim's true poses and no rendering, which is much faster), learns a model on X from N
 random pushes, learns one on each target when settings #3/#4 are asked for, then for every object and
-setting puts the object at the same start pose and tracks the circle through the service:
+setting puts the object at the same start pose and tracks the circle through the service (with the
+goal's ``anchor: auto``, so the circle keeps the largest margin to the workspace edge; ``--anchor object``
+anchors it at the object as before):
 
 * #1 learned on X, transferred, no online update;   #2 learned on X, transferred, with update;
 * #3 learned on the target, no update;              #4 learned on the target, with update.
@@ -29,7 +31,7 @@ from unopush.client.goals import submit_and_wait
 from unopush.protocol import GoalResult
 from unopush.stack.supervisor import Stack, StackConfig
 
-START_POSE = (-0.02, -0.15, 0.0)   # the anchored circle then lies in the middle of the workspace
+START_POSE = (-0.02, -0.15, 0.0)   # the circle anchored here has its centre at (-0.02, 0)
 LEARN_POSE = (-0.02, 0.0, 0.0)
 SETTINGS = {1: ("X", False), 2: ("X", True), 3: ("target", False), 4: ("target", True)}
 
@@ -68,9 +70,12 @@ def _wait_pose(client: Client, obj: str, pose, timeout_s: float = 60.0) -> None:
 
 
 def _goal(reference, models: dict, update: bool, args) -> dict:
-    return {"schema": 1, "goal_id": f"study-{uuid.uuid4().hex[:8]}", "client_id": "study", "reference": reference,
+    goal = {"schema": 1, "goal_id": f"study-{uuid.uuid4().hex[:8]}", "client_id": "study", "reference": reference,
             "models": models, "online_update": update,
             "mpc": {"horizon": args.L, "samples": args.Q, "seed": args.seed}}
+    if reference is not None:
+        goal["anchor"] = args.anchor
+    return goal
 
 
 def _learn(client: Client, obj: str, name: str, args) -> None:
@@ -116,7 +121,7 @@ def run(args) -> dict:
         done = [r["mae_mm"] for r in rows if r["status"] == "succeeded" and r["mae_mm"] is not None]
         summary[f"#{setting}"] = {"completed": f"{len(done)}/{len(rows)}",
                                   "mean_mae_mm": round(statistics.fmean(done), 3) if done else None}
-    return {"study": "sim", "N": args.N, "Q": args.Q, "L": args.L, "radius_m": args.radius,
+    return {"study": "sim", "N": args.N, "Q": args.Q, "L": args.L, "radius_m": args.radius, "anchor": args.anchor,
             "pose_source": "perception" if args.perception else "truth", "service_config": args.service_config,
             "runs": runs, "summary": summary}
 
@@ -131,6 +136,9 @@ def main(argv: list[str]) -> int:
     p.add_argument("--L", type=int, default=20)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--radius", type=float, default=0.15)
+    p.add_argument("--anchor", choices=["auto", "object"], default="auto",
+                   help="the circle anchored at the object (its centre radius to the object's left), or (auto, "
+                   "default) moved from there to where it keeps the largest margin to the workspace edge")
     p.add_argument("--perception", action="store_true", help="poses from the C++ sidecar on rendered frames")
     p.add_argument("--timeout", type=float, default=900.0, help="s per goal")
     p.add_argument("--service-config", help="ServiceConfig JSON for the service, e.g. "

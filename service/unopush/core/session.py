@@ -131,8 +131,11 @@ class TrackerConfig:
     max_empty_pushes: int = 5
     empty_translation_m: float = 0.001
     empty_rotation_rad: float = 0.01
-    # a push that moved the object more than this (m) was disturbed (knocked, dragged): not data
+    # disturbances: a push that moved the object more than max_sample_motion_m (m) is not data; an object
+    # that jumps more than jump_m (m) between two ticks (pushing moves it ~2.5 mm) was knocked: the
+    # current control, planned for where it was, is abandoned
     max_sample_motion_m: float = 0.015
+    jump_m: float = 0.01
     # run-away recovery (deviation, docs/algorithm.md): when the error at the end of a push exceeds
     # recovery_error_m and grew over the last recovery_growth pushes (or exceeds recovery_hard_m),
     # the next recovery_controls controls are chosen and executed without the smoothness
@@ -237,6 +240,9 @@ class Tracker:
             return self._out(_hold(inp.pusher_xy), 0.0)
         pose = np.asarray(inp.object_pose, dtype=float)
         self.ticks += 1
+        if self.path and np.hypot(*(pose[:2] - self.path[-1][:2])) > self.cfg.jump_m and self.exec.busy:
+            self.interrupt()  # knocked: the control in progress was planned for the old pose
+            self.disturbances += 1
         self.path.append(pose.copy())
         self.progress.update(pose)
         if self._reached_goal(pose):

@@ -28,6 +28,9 @@ from unopush.service.timing import TimingSeries
 
 log = logging.getLogger(__name__)
 
+# a pusher this far above the endpoint's push height (m) is lifted
+LIFTED_TOL_M = 0.002
+
 
 class TickLoop:
     def __init__(self, ctx: GoalContext, goal_id: str, record: RunRecord, kernel_precision: str,
@@ -88,7 +91,8 @@ class TickLoop:
                 out: TickOutput = await asyncio.to_thread(self._tick_in_thread, stepper, inp, adopt)
                 self.compute_ms.add((time.perf_counter() - t0) * 1e3)
                 if len(out.path) and out.speed_mps > 0:  # a zero-speed path means "hold": send nothing
-                    path = clamp_to_workspace(np.asarray(out.path, dtype=float), ctx.endpoint.workspace)
+                    path = self._descend_first(np.asarray(out.path, dtype=float), ee)
+                    path = clamp_to_workspace(path, ctx.endpoint.workspace)
                     await ctx.endpoint.command("path", path.tolist(), out.speed_mps, tick.index)
             finally:
                 ticker.done(tick)
@@ -100,6 +104,16 @@ class TickLoop:
                 raise SafetyStop(out.failure)
             if out.done:
                 return
+
+    def _descend_first(self, path: np.ndarray, ee: EeState) -> np.ndarray:
+        """``path``, led by the pusher's own xy while it is lifted (after a reset or a retract): the endpoint
+        travels a lifted pusher to the path's first point before it descends, and each tick's path begins
+        a few mm ahead, so without this the pusher would follow the executor's paths lifted, over the
+        object, until a pause let it descend (a knocked object's first controls all missed)."""
+        info = self.ctx.endpoint.info
+        if info is None or ee.position[2] <= info.push_height_m + LIFTED_TOL_M:
+            return path
+        return np.vstack([np.asarray(ee.position[:2], dtype=float)[None], path])
 
     def _note_time(self, tick: Tick) -> None:
         self._lockstep = tick.lockstep
