@@ -1,5 +1,5 @@
 """`unopush bench reach [--json] [--rod-m 0.15] [--base-x -0.5]`: where the simulated Panda's pusher
-tip can go, to choose the workspace rectangle.
+tip can go, to choose the workspace polygon (unopush_sim.config.REACH_WORKSPACE).
 
 For rows y = 0, 0.1, 0.2, 0.25, 0.3 m it walks the tip by IK from home (in 60 steps, since the IK
 starts from the current joints as a real motion would) to x = -0.40 ... 0.34 m at push height and at
