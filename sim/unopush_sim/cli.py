@@ -19,7 +19,7 @@ from unopush.protocol import Keys, SimReset, SimResetReply, TruthPose, decode
 from unopush.transport.session import open_session, set_process_options
 
 from unopush_sim import spec as specs
-from unopush_sim.config import CameraConfig, SceneConfig, SimConfig
+from unopush_sim.config import WORKSPACES, CameraConfig, SceneConfig, SimConfig
 from unopush_sim.placement import placement_reason
 
 EXIT_OK, EXIT_REFUSED, EXIT_NO_SIM = 0, 1, 3
@@ -59,6 +59,9 @@ def serve_parser() -> argparse.ArgumentParser:
     ap.add_argument("--command-timeout-s", type=float, default=d.command_timeout_s,
                     help="sim time without an accepted command while moving before a stop (0: off)")
     ap.add_argument("--arm-visible", action="store_true", help="draw the Panda in the camera image")
+    ap.add_argument("--workspace", choices=sorted(WORKSPACES), default="reach",
+                    help="where the pusher may go: the polygon of the arm's measured reach (default) or the "
+                    "former rectangle x in [-0.22, 0.18], y in [-0.30, 0.30] m")
     add_log_level(ap, "WARNING")
     ap.set_defaults(mode="lockstep")
     return ap
@@ -67,7 +70,7 @@ def serve_parser() -> argparse.ArgumentParser:
 def config_from_args(a: argparse.Namespace) -> SimConfig:
     d = SimConfig()
     cam = replace(CameraConfig(), width=a.camera_width, height=a.camera_height, encoding=a.encoding)
-    scene = replace(SceneConfig(), camera=cam, arm_visible=a.arm_visible)
+    scene = replace(SceneConfig(), camera=cam, arm_visible=a.arm_visible, workspace=WORKSPACES[a.workspace])
     return replace(d, connect=",".join(zenoh_config(a).endpoints), prefix=prefix_of(a),
                    object=a.object_spec or a.object or d.object, pose=tuple(a.pose), seed=a.seed, mode=a.mode,
                    tick_s=a.tick_s,

@@ -150,7 +150,8 @@ class ControlService:
             return self._reject(goal.goal_id, "not_ready", "no object pose received yet")
         if goal.reference is not None:
             try:  # bounded, but up to 20 000 waypoints to resample: not on the event loop
-                ref = await asyncio.to_thread(build_reference, goal, np.array([pose.x, pose.y, pose.theta]))
+                ref = await asyncio.to_thread(build_reference, goal, np.array([pose.x, pose.y, pose.theta]),
+                                              self.endpoint.workspace)
             except (ValueError, ModelError) as exc:
                 return self._reject(goal.goal_id, "invalid", clip(f"reference: {exc}"))
             reason = outside_workspace(ref, self.endpoint.workspace, margin_m=0.0)
