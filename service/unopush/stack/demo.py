@@ -20,7 +20,7 @@ from unopush.errors import UnoPushError
 from unopush.stack.supervisor import UNOPUSH, Stack, StackConfig
 
 # where object A is put for tracking: the anchored circle (centre 0.15 m to its left) then lies
-# in the middle of the sim's workspace (x in [-0.22, 0.18], y in [-0.30, 0.30])
+# near the middle of the sim's workspace (the polygon of the arm's reach, x from -0.22 to 0.25 m near y = 0)
 TRACK_START_POSE = ("-0.02", "-0.15", "0.0")
 
 
