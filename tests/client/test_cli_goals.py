@@ -20,7 +20,8 @@ pytestmark = pytest.mark.integration
 
 EXIT_INTERRUPTED = 130
 LEARN_POSE = (-0.02, 0.0, 0.0)   # room for random pushes around it
-RUN_BEFORE_SIGINT_S = 6.0   # long enough for a few pushes, so feedback lines were printed
+PUSHES_BEFORE_SIGINT = 2   # feedback lines were printed, and exploring (of LEARN_PUSHES) still runs
+LEARN_PUSHES = 60          # in lockstep on a fast machine 10 pushes take < 6 s: the goal must outlast the wait
 EXIT_AFTER_SIGINT_S = 15.0  # cancel (the service answers once the goal stopped, <= 5 s) + result
 
 
@@ -36,18 +37,24 @@ def env_without_unopush() -> dict[str, str]:
 
 
 def start_track(stack: ServiceStack, goal_id: str, *extra: str) -> subprocess.Popen:
-    """`unopush track circle --learn 10` (exploring first: it runs long enough to be interrupted),
-    returned once the service published the goal's first feedback."""
-    first = queue.Queue()
-    sub = stack.session.declare_subscriber(stack.keys.goal_feedback(goal_id), lambda s: first.put(True))
+    """`unopush track circle --learn 60` (exploring first: it runs long enough to be interrupted),
+    returned once the service's feedback counted PUSHES_BEFORE_SIGINT pushes."""
+    pushed = queue.Queue()
+
+    def on_feedback(sample) -> None:
+        feedback = json.loads(bytes(sample.payload.to_bytes()))
+        if feedback["pushes"] >= PUSHES_BEFORE_SIGINT:
+            pushed.put(feedback)
+
+    sub = stack.session.declare_subscriber(stack.keys.goal_feedback(goal_id), on_feedback)
     try:
-        proc = subprocess.Popen([str(BIN / "unopush"), "track", "circle", "--learn", "10", "--goal-id", goal_id,
-                                 *stack.common, *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                env=env_without_unopush())
-        first.get(timeout=60)
+        proc = subprocess.Popen([str(BIN / "unopush"), "track", "circle", "--learn", str(LEARN_PUSHES), "--goal-id",
+                                 goal_id, *stack.common, *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, env=env_without_unopush())
+        assert pushed.get(timeout=120)["state"] == "exploring"
     finally:
         sub.undeclare()
-    time.sleep(RUN_BEFORE_SIGINT_S)
+    time.sleep(1.0)  # the CLI printed the feedback it received
     return proc
 
 
@@ -66,7 +73,7 @@ def test_ctrl_c_cancels_the_goal_and_exits_130_without_a_traceback(stack):
     assert "Traceback" not in err and took < EXIT_AFTER_SIGINT_S, err
     assert "cancelling goal cli-sigint" in err and "error: interrupted; goal cli-sigint canceled" in err
     # stderr is a pipe: whole lines, no redraws, pushes done/total while exploring
-    assert "\r" not in err and "exploring  pushes 0/10" in err
+    assert "\r" not in err and "exploring  pushes 0/60" in err
     result = stack.wait_result("cli-sigint", 10.0)
     assert result.status == "canceled", result
 
@@ -77,7 +84,7 @@ def test_ctrl_c_with_json_prints_the_interruption_as_a_json_object(stack):
     out, err, _ = interrupt(proc)
     assert proc.returncode == EXIT_INTERRUPTED, out + err
     error = json.loads(out.strip().splitlines()[-1])
-    assert error["code"] == "interrupted" and error["status"] == "canceled"
+    assert error["code"] == "interrupted" and error["status"] == "canceled", error
     assert error["result"]["goal_id"] == "cli-sigint-json"
     feedback = [json.loads(line) for line in err.splitlines() if line.startswith("{")]
     assert feedback and feedback[0]["goal_id"] == "cli-sigint-json" and "Traceback" not in err
