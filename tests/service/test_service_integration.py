@@ -147,7 +147,8 @@ async def test_killing_the_sim_aborts_the_goal_and_the_service_stays_up(tmp_path
     s = ServiceStack(tmp_path).start()
     client = AsyncGoalClient(s)
     try:
-        g = goal(reference=None, models={"source": "learn", "pushes": 10, "save_as": "never"})
+        # 60 pushes: still exploring after 3 s on a machine much faster than this one
+        g = goal(reference=None, models={"source": "learn", "pushes": 60, "save_as": "never"})
         reply = await client.send(g)
         assert reply["accepted"], reply
         await asyncio.sleep(3.0)
