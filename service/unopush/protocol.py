@@ -408,8 +408,8 @@ class Goal(Message):
     reference: ReferenceSpec | None
     # "object": the reference starts at the object's pose when tracking starts (default for shapes);
     # "table": coordinates are absolute in the table frame (default for waypoint lists);
-    # "auto": anchored at the object, then moved to where it keeps the largest margin to the workspace
-    # edge (up to 0.12 m, by the shortest shift) and, when closed, started at its waypoint nearest the object.
+    # "auto": anchored at the object, then turned about it to keep the largest margin to the workspace
+    # edge (up to 0.12 m); shifted only if no turn fits it (unopush.core.placement).
     anchor: Literal["object", "table", "auto"] | None = None
     models: ModelSource = ModelSource(source="learn")
     online_update: bool = True

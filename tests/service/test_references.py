@@ -45,8 +45,8 @@ def test_anchor_auto_moves_a_circle_away_from_the_nearer_edge():
     anchored = build_reference(Goal(**spec), pose, reach)
     auto = build_reference(Goal(**spec, anchor="auto"), pose, reach)
     assert np.allclose(anchored.points[:, 0].min(), -0.17, atol=1e-3)  # 5 cm from the -x edge
-    assert auto.points[:, 0].min() > -0.14 and auto.points[:, 0].max() < 0.17  # 8.5 cm from both x edges
-    assert np.hypot(*(auto.points[0, :2] - pose[:2])) < 0.005  # still starts at the object
+    assert auto.points[:, 0].min() > -0.14 and auto.points[:, 0].max() < 0.17  # 8.4 cm from both x edges
+    assert np.allclose(auto.points[0, :2], pose[:2])  # still starts at the object
     assert outside_workspace(auto, reach, margin_m=0.0) is None
     # no workspace known: auto is object
     assert np.array_equal(build_reference(Goal(**spec, anchor="auto"), pose, None).points, anchored.points)

@@ -6,8 +6,8 @@ Starts the whole stack (router, lockstep sim, service; the perception sidecar wi
 otherwise the sim's true poses and no rendering, which is much faster), learns a model on X from N
 random pushes, learns one on each target when settings #3/#4 are asked for, then for every object and
 setting puts the object at the same start pose and tracks the circle through the service (with the
-goal's ``anchor: auto``, so the circle keeps the largest margin to the workspace edge; ``--anchor object``
-anchors it at the object as before):
+goal's ``anchor: auto``: the circle through the object turned to keep the largest margin to the workspace
+edge; ``--anchor object`` anchors it at the object as before):
 
 * #1 learned on X, transferred, no online update;   #2 learned on X, transferred, with update;
 * #3 learned on the target, no update;              #4 learned on the target, with update.
@@ -138,7 +138,7 @@ def main(argv: list[str]) -> int:
     p.add_argument("--radius", type=float, default=0.15)
     p.add_argument("--anchor", choices=["auto", "object"], default="auto",
                    help="the circle anchored at the object (its centre radius to the object's left), or (auto, "
-                   "default) moved from there to where it keeps the largest margin to the workspace edge")
+                   "default) turned about the object to keep the largest margin to the workspace edge")
     p.add_argument("--perception", action="store_true", help="poses from the C++ sidecar on rendered frames")
     p.add_argument("--timeout", type=float, default=900.0, help="s per goal")
     p.add_argument("--service-config", help="ServiceConfig JSON for the service, e.g. "

@@ -13,9 +13,9 @@ from unopush.protocol import Goal
 def build_reference(goal: Goal, object_pose_xyt: np.ndarray,
                     workspace: Workspace | None = None) -> trajectories.Reference:
     """The goal's reference in the table frame: as given (``table``), starting at the object's pose
-    (``object``), or (``auto``) anchored at the object, then moved to where it keeps the largest margin
-    to the workspace edge and, when closed, re-started at its waypoint nearest the object
-    (``unopush.core.placement``; without a known workspace ``auto`` is ``object``)."""
+    (``object``), or (``auto``) anchored at the object, then turned about it to keep the largest margin
+    to the workspace edge, shifted only if no turn fits it (``unopush.core.placement``; without a known
+    workspace ``auto`` is ``object``)."""
     spec = goal.reference
     if spec is None:
         raise ValueError("goal has no reference")
