@@ -116,8 +116,9 @@ class TrackerConfig:
     goal_window: int = 3
     max_ticks: int = 20000
     # no progress: neither a progress index beyond the one of the last progress, nor an error (m) at
-    # least progress_error_m below the lowest since then, for no_progress_s (s of loop time)
-    no_progress_s: float = 30.0
+    # least progress_error_m below the lowest since then, for no_progress_s (s of loop time); twice the
+    # longest such stretch of a completed sim study run (29.6 s, docs/algorithm.md)
+    no_progress_s: float = 60.0
     progress_error_m: float = 0.002
     # re-anchoring: with an error (m) above reanchor_error_m the nearest waypoint is also searched up to
     # reanchor_back waypoints behind the progress index; the index moves back to it if that is at least
