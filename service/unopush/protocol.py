@@ -290,14 +290,24 @@ def _reject_constant(name: str) -> float:
 # ---------------------------------------------------------------------------------------------
 # robot endpoint: lease, end-effector commands and state
 
+# the holder's secret: granted with the lease, carried by every command and the release, so that
+# claiming the holder's client id is not enough to move the robot
+LeaseSecret = Annotated[str, Field(max_length=64, pattern=r"^[0-9a-f]*$")]
+
+
 class LeaseRequest(Message):
+    """``acquire`` (``lease``: the current secret when renewing a lease this client holds) or ``release``
+    (``lease`` required: the holder's secret)."""
+
     client_id: Name
+    lease: LeaseSecret | None = None
 
 
 class LeaseReply(Message):
     granted: bool
     holder: str | None = None
     reason: Text = ""
+    lease: LeaseSecret | None = None  # the secret, only in a grant (to the acquirer)
 
 
 class EeCommand(Message):
@@ -305,10 +315,12 @@ class EeCommand(Message):
 
     ``path``: follow the polyline ``points`` at ``speed_mps``; a new command replaces the running one.
     ``stop``: stop where it is. ``safe``: move to the endpoint's safe (retracted) pose.
-    ``tick`` ties a command to a lockstep clock tick (optional)."""
+    ``tick`` ties a command to a lockstep clock tick (optional). ``lease``: the secret of the holder's
+    lease (``LeaseReply.lease``); a command without it is refused as ``not the holder``."""
 
     seq: Annotated[int, Field(ge=0)]
     client_id: Name
+    lease: LeaseSecret = ""
     kind: Literal["path", "stop", "safe"]
     points: Annotated[list[Point2], Field(max_length=MAX_POINTS)] = []
     speed_mps: Annotated[Finite, Field(ge=0.0)] = 0.05

@@ -10,6 +10,7 @@ from unopush.endpoint import CommandGuard, GuardLimits, outside_reason
 from unopush.protocol import EeCommand, LeaseRequest
 
 GRACE_S = 2.0
+SECRET = "5ec2e7" * 5 + "ab"  # every lease of the guard fixture (the real guard draws 128 random bits)
 
 
 class FakeClock:
@@ -29,17 +30,17 @@ def clock():
 def guard(clock):
     lim = GuardLimits(workspace=Workspace.rectangle((-0.2, 0.2), (-0.3, 0.3)), speed_limit_mps=0.1,
                       max_path_length_m=1.0, lease_token_grace_s=GRACE_S)
-    return CommandGuard(lim, clock=clock)
+    return CommandGuard(lim, clock=clock, new_secret=lambda: SECRET)
 
 
-def lease(client: str = "a") -> bytes:
-    return LeaseRequest(client_id=client).to_bytes()
+def lease(client: str = "a", secret: str | None = SECRET) -> bytes:
+    return LeaseRequest(client_id=client, lease=secret).to_bytes()
 
 
 def cmd(seq: int, client: str = "a", kind: str = "path", points=((0.0, 0.0),), speed: float = 0.05,
-        sent: float | None = None) -> bytes:
-    return EeCommand(seq=seq, client_id=client, kind=kind, points=[list(p) for p in points], speed_mps=speed,
-                     sent_wall_s=sent).to_bytes()
+        sent: float | None = None, secret: str = SECRET) -> bytes:
+    return EeCommand(seq=seq, client_id=client, lease=secret, kind=kind, points=[list(p) for p in points],
+                     speed_mps=speed, sent_wall_s=sent).to_bytes()
 
 
 def held(guard: CommandGuard, client: str = "a") -> CommandGuard:
@@ -49,12 +50,33 @@ def held(guard: CommandGuard, client: str = "a") -> CommandGuard:
 
 
 def test_acquire_free_same_and_other(guard):
-    r = guard.acquire(lease("a"))
-    assert r.granted and r.holder == "a"
-    assert guard.acquire(lease("a")).granted
+    r = guard.acquire(lease("a", secret=None))
+    assert r.granted and r.holder == "a" and r.lease == SECRET
+    assert guard.acquire(lease("a")).granted  # a renewal with the secret
     r = guard.acquire(lease("b"))
-    assert not r.granted and r.reason == "held by a" and r.holder == "a"
+    assert not r.granted and r.reason == "held by a" and r.holder == "a" and r.lease is None
     assert "not valid" in guard.acquire(b"{").reason
+
+
+def test_claiming_the_holders_id_without_its_secret_gets_nothing(guard):
+    held(guard)
+    assert guard.check(cmd(5)).accepted
+    for secret in ("", "0" * 32, SECRET[:-1]):
+        forged = guard.check(cmd(10**9, secret=secret))
+        assert not forged.accepted and forged.reason == "not the holder"
+        again = guard.acquire(lease("a", secret=secret or None))
+        assert not again.granted and again.reason == "held by a"
+        assert guard.release(lease("a", secret=secret or None)).reason == "not the holder"
+    assert guard.holder == "a" and guard.view().last_seq == 5  # the forged seq left no trace
+    assert guard.check(cmd(6)).accepted
+
+
+def test_every_new_lease_has_its_own_unguessable_secret():
+    g = CommandGuard(GuardLimits(workspace=Workspace.rectangle((-0.2, 0.2), (-0.3, 0.3))))
+    first = g.acquire(lease("a", secret=None)).lease
+    assert g.release(lease("a", secret=first)).reason == "released"
+    second = g.acquire(lease("a", secret=None)).lease
+    assert first != second and len(first) == len(second) == 32 and int(first, 16) >= 0
 
 
 def test_release_only_by_holder_and_reports_loss(guard):

@@ -102,7 +102,7 @@ async def test_a_goal_after_a_bad_one_runs_cancel_ends_it_and_the_retract_reache
         result = await client.result(g["goal_id"], 30.0)
     finally:
         client.close()
-    assert cancel["cancelled"] == [g["goal_id"]] and result.status == "canceled"
+    assert cancel["cancelled"] == [g["goal_id"]] and result.status == "canceled", (cancel, result)
     state = stack.ee_state()
     assert state["status"] != "moving"
     lifted = info["push_height_m"] + info["retract_m"]

@@ -41,6 +41,7 @@ class EndpointTestClient:
         self.seq = 0
         self.auto_ack = auto_ack
         self.token = None
+        self.lease: str | None = None  # the secret of a granted lease
         self._subs = [
             self.s.declare_subscriber(keys.ee_state, self._on_state),
             self.s.declare_subscriber(keys.sim_truth, self._on_truth),
@@ -96,19 +97,23 @@ class EndpointTestClient:
     def acquire(self) -> LeaseReply:
         if self.token is None:
             self.token = self.s.liveliness().declare_token(self.keys.lease_token(self.client_id))
-        return decode(LeaseReply, self.query(self.keys.lease_acquire,
-                                             LeaseRequest(client_id=self.client_id).to_bytes()))
+        reply = decode(LeaseReply, self.query(self.keys.lease_acquire,
+                                              LeaseRequest(client_id=self.client_id, lease=self.lease).to_bytes()))
+        if reply.granted:
+            self.lease = reply.lease
+        return reply
 
     def release(self) -> LeaseReply:
         return decode(LeaseReply, self.query(self.keys.lease_release,
-                                             LeaseRequest(client_id=self.client_id).to_bytes()))
+                                             LeaseRequest(client_id=self.client_id, lease=self.lease).to_bytes()))
 
     def command(self, kind: str, points=(), speed: float = 0.05, seq: int | None = None,
                 client_id: str | None = None, tick: int | None = None) -> EeCommandReply:
         if seq is None:
             self.seq += 1
             seq = self.seq
-        cmd = EeCommand(seq=seq, client_id=client_id or self.client_id, kind=kind, points=[list(p) for p in points],
+        cmd = EeCommand(seq=seq, client_id=client_id or self.client_id, lease=self.lease or "", kind=kind,
+                        points=[list(p) for p in points],
                         speed_mps=speed, sent_wall_s=time.time(), tick=tick)
         return self.raw_command(cmd.to_bytes())
 

@@ -6,12 +6,14 @@ events; the endpoint's own thread asks it whether the lease was lost and what to
 
 Rules:
 
-- ``acquire``: granted when the lease is free or already held by that client, else ``"held by <id>"``.
+- ``acquire``: granted when the lease is free, with a new unguessable secret (``LeaseReply.lease``), or
+  when the holder renews it with its current secret (the same secret again); else ``"held by <id>"``.
   A new holder starts a fresh ``seq`` history and has ``lease_token_grace_s`` to show its liveliness
   token ``lease/holder/<id>``; after that, a holder without a token loses the lease.
-- ``release``: only the holder; frees the lease and reports a lease loss (the endpoint stops).
+- ``release``: only the holder with its secret; frees the lease and reports a lease loss (the endpoint stops).
 - token DELETE of the holder: frees the lease and reports a lease loss.
-- ``check``: malformed → the decode error; not the holder → ``"not the holder"``; ``seq`` not
+- ``check``: malformed → the decode error; not the holder (client id or secret wrong) → ``"not the
+  holder"`` (the holder's ``seq`` history untouched); ``seq`` not
   increasing → ``"seq N not after M"``; a path needs ≥ 1 point, every point inside the workspace
   (:class:`unopush.core.workspace.Workspace`, boundary included: ``"outside workspace on x|y"``, or
   ``"outside workspace"`` within the bounds of a polygon), a positive speed not above the limit, a
@@ -20,6 +22,8 @@ Rules:
 
 from __future__ import annotations
 
+import hmac
+import secrets
 import threading
 import time
 from collections.abc import Callable
@@ -90,11 +94,14 @@ def seq_of(raw: bytes) -> int:
 
 
 class CommandGuard:
-    def __init__(self, limits: GuardLimits, clock: Callable[[], float] = time.monotonic):
+    def __init__(self, limits: GuardLimits, clock: Callable[[], float] = time.monotonic,
+                 new_secret: Callable[[], str] = lambda: secrets.token_hex(16)):
         self.limits = limits
         self._clock = clock
+        self._new_secret = new_secret  # a lease's secret: 128 random bits (tests pass a fixed one)
         self._lock = threading.Lock()
         self._holder: str | None = None
+        self._secret = ""
         self._granted_at = 0.0
         self._tokens: set[str] = set()
         self._lost: set[str] = set()   # holders that lost the lease since the last take_lease_lost()
@@ -139,13 +146,20 @@ class CommandGuard:
         except ProtocolError as exc:
             return LeaseReply(granted=False, reason=f"not valid: {exc}")
         with self._lock:
-            if self._holder is None or self._holder == req.client_id:
-                if self._holder != req.client_id:
-                    self._last_seq, self._last_sent_wall = None, None
-                self._holder = req.client_id
+            if self._holder is None:
+                self._last_seq, self._last_sent_wall = None, None
+                self._holder, self._secret = req.client_id, self._new_secret()
                 self._granted_at = self._clock()
-                return LeaseReply(granted=True, holder=self._holder)
+                return LeaseReply(granted=True, holder=self._holder, lease=self._secret)
+            if self._holds(req.client_id, req.lease):  # a renewal: same secret, same seq history
+                self._granted_at = self._clock()
+                return LeaseReply(granted=True, holder=self._holder, lease=self._secret)
             return LeaseReply(granted=False, holder=self._holder, reason=f"held by {self._holder}")
+
+    def _holds(self, client_id: str, lease: str | None) -> bool:
+        """``client_id`` with secret ``lease`` is the holder (constant-time secret comparison)."""
+        return (self._holder is not None and client_id == self._holder and lease is not None
+                and hmac.compare_digest(lease, self._secret))
 
     def release(self, raw: bytes) -> LeaseReply:
         try:
@@ -153,7 +167,7 @@ class CommandGuard:
         except ProtocolError as exc:
             return LeaseReply(granted=False, reason=f"not valid: {exc}")
         with self._lock:
-            if self._holder == req.client_id:
+            if self._holds(req.client_id, req.lease):
                 self._lost.add(self._holder)
                 self._holder = None
                 return LeaseReply(granted=False, holder=None, reason="released")
@@ -205,7 +219,7 @@ class CommandGuard:
 
     def _why_not(self, cmd: EeCommand) -> str | None:
         lim = self.limits
-        if self._holder is None or cmd.client_id != self._holder:
+        if not self._holds(cmd.client_id, cmd.lease):
             return "not the holder"
         if self._last_seq is not None and cmd.seq <= self._last_seq:
             return f"seq {cmd.seq} not after {self._last_seq}"

@@ -40,6 +40,7 @@ class EndpointClient:
         self.client_id = client_id
         self.command_timeout_s = command_timeout_s
         self._seq = itertools.count(int(time.time() * 1000) % 1_000_000_000)
+        self._lease = ""  # the secret of the lease this client holds (LeaseReply.lease)
         self.state: Latest[EeState] = az.latest(keys.ee_state, lambda b: decode(EeState, b))
         self.status: Latest[ComponentStatus] = az.latest(keys.status("endpoint"),
                                                          lambda b: decode(ComponentStatus, b))
@@ -90,25 +91,27 @@ class EndpointClient:
     # -- lease and commands -----------------------------------------------------------------------
 
     async def acquire(self) -> None:
-        req = LeaseRequest(client_id=self.client_id).to_bytes()
+        # the secret of a lease still held (a release that failed) renews it
+        req = LeaseRequest(client_id=self.client_id, lease=self._lease or None).to_bytes()
         replies = await self.az.get(self.keys.lease_acquire, req, timeout_s=2.0)
         if not replies:
             raise EndpointError("no robot endpoint answered the lease request")
         reply = decode(LeaseReply, replies[0])
         if not reply.granted:
             raise EndpointError(f"lease refused: {reply.reason or reply.holder}")
+        self._lease = reply.lease or ""
 
     async def release(self) -> None:
         """Best effort: a failure is logged and counted (the endpoint frees the lease when the token goes)."""
         try:
-            await self.az.get(self.keys.lease_release, LeaseRequest(client_id=self.client_id).to_bytes(),
-                              timeout_s=1.0)
+            req = LeaseRequest(client_id=self.client_id, lease=self._lease or None).to_bytes()
+            await self.az.get(self.keys.lease_release, req, timeout_s=1.0)
         except Exception as exc:  # noqa: BLE001 - best effort, counted
             self._failed("release", exc)
 
     async def command(self, kind: str, points: Sequence[Sequence[float]] = (), speed_mps: float = 0.05,
                       tick: int | None = None) -> EeCommandReply:
-        cmd = EeCommand(seq=next(self._seq), client_id=self.client_id, kind=kind,
+        cmd = EeCommand(seq=next(self._seq), client_id=self.client_id, lease=self._lease, kind=kind,
                         points=[[float(p[0]), float(p[1])] for p in points], speed_mps=speed_mps,
                         tick=tick, sent_wall_s=time.time())
         t0 = time.perf_counter()
