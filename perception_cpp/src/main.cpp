@@ -45,20 +45,42 @@ struct Options {
   std::string tags = "deploy/tags.json";
   PipelineParams pipe;
   int bench = 0;
+  bool check_config = false;
 };
 
 void usage(FILE* f) {
   std::fprintf(f,
-               "usage: uno-perception [--connect tcp/127.0.0.1:7447] [--prefix uno/panda] [--camera top]\n"
+               "usage: uno-perception [-e/--connect tcp/127.0.0.1:7447] [-c/--zenoh-config FILE.json5]\n"
+               "                      [--prefix uno/panda] [--camera top]\n"
                "                      [--tags deploy/tags.json] [--decimate 2.0] [--threads 1] [--sharpening 0.25]\n"
                "                      [--min-margin 30] [--max-jump-mm 30] [--max-jump-deg 20] [--no-roi]\n"
-               "                      [--full-every 0] [--pythonpath DIRS] [--bench N]\n");
+               "                      [--full-every 0] [--pythonpath DIRS] [--bench N] [--check-config]\n"
+               "\n"
+               "Zenoh: command line > environment > config file > default, as the unopush commands:\n"
+               "  UNOPUSH_CONNECT, UNOPUSH_PREFIX, ZENOH_CONFIG, and the router credentials\n"
+               "  UNOPUSH_ZENOH_USER / UNOPUSH_ZENOH_PASSWORD (else those of the config file, if any).\n"
+               "--check-config: parse the options, load the tag map, build the Zenoh config, print a summary, exit.\n");
+}
+
+std::string env_or(const char* name, const std::string& fallback) {
+  const char* v = std::getenv(name);
+  return v && *v ? std::string(v) : fallback;
+}
+
+// the environment's Zenoh settings (the systemd units' EnvironmentFile); the command line goes over them
+void read_environment(TransportOptions& t) {
+  t.connect = env_or("UNOPUSH_CONNECT", t.connect);
+  t.prefix = env_or("UNOPUSH_PREFIX", t.prefix);
+  t.config_file = env_or("ZENOH_CONFIG", t.config_file);
+  t.user = env_or("UNOPUSH_ZENOH_USER", "");
+  t.password = t.user.empty() ? "" : env_or("UNOPUSH_ZENOH_PASSWORD", "");
 }
 
 bool parse_args(int argc, char** argv, Options& o) {
   const char* env = std::getenv("UNOPUSH_PYTHONPATH");
   o.transport.pythonpath = env && *env ? env : UNOP_SITE_PACKAGES;
   o.pipe.detector.threads = 1;
+  read_environment(o.transport);
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i], v;
     bool has_eq = false;
@@ -82,7 +104,9 @@ bool parse_args(int argc, char** argv, Options& o) {
     if (a == "--help" || a == "-h") {
       usage(stdout);
       std::exit(0);
-    } else if (a == "--connect") o.transport.connect = val();
+    } else if (a == "--connect" || a == "-e") o.transport.connect = val();
+    else if (a == "--zenoh-config" || a == "-c" || a == "--config") o.transport.config_file = val();
+    else if (a == "--check-config") o.check_config = true;
     else if (a == "--prefix") o.transport.prefix = val();
     else if (a == "--camera") o.transport.camera = val();
     else if (a == "--tags") o.tags = val();
@@ -373,7 +397,7 @@ struct App {
     detail["camera_info"] = cam_reason.empty() ? "ok" : cam_reason;
     detail["last_bad_frame"] = last_bad_frame;
     detail["last_rejected"] = last_reject;
-    detail["connect"] = opt.transport.connect;
+    detail["connect"] = opt.transport.describe();
     detail["family"] = pipe.tags().family;
     detail["tag_ids"] = std::move(ids);
     detail["decimate"] = d.decimate;
@@ -443,6 +467,16 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (opt.bench > 0) return run_bench(opt, tags);
+  if (opt.check_config) {
+    try {
+      std::printf("uno-perception: configuration ok: %zu tags, %s\n", tags.tags.size(),
+                  ZenohTransport::check(opt.transport).c_str());
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "uno-perception: %s\n", e.what());
+      return 2;
+    }
+    return 0;
+  }
 
   // SIGINT/SIGTERM are blocked in every thread (Zenoh's included, they inherit the mask) and taken
   // synchronously by the main loop with sigtimedwait, which doubles as the 1 Hz heartbeat timer.

@@ -14,6 +14,80 @@ namespace py = pybind11;
 
 namespace unop {
 
+namespace {
+
+// import zenoh after adding the ':'-separated site dirs (the venv's, compiled in) to sys.path
+py::module_ import_zenoh(const std::string& paths) {
+  py::module_ site = py::module_::import("site");
+  std::stringstream ss(paths);
+  std::string p;
+  while (std::getline(ss, p, ':'))
+    if (!p.empty()) site.attr("addsitedir")(p);
+  try {
+    return py::module_::import("zenoh");
+  } catch (const py::error_already_set& e) {
+    throw std::runtime_error(std::string("cannot import the eclipse-zenoh Python package (site dirs '") + paths +
+                             "'; set UNOPUSH_PYTHONPATH or --pythonpath): " + e.what());
+  }
+}
+
+py::list split_endpoints(const std::string& connect) {
+  py::list out;
+  std::stringstream ss(connect);
+  std::string e;
+  while (std::getline(ss, e, ',')) {
+    e.erase(0, e.find_first_not_of(" \t"));
+    e.erase(e.find_last_not_of(" \t") + 1);
+    if (!e.empty()) out.append(e);
+  }
+  return out;
+}
+
+// The zenoh.Config of these options (see TransportOptions); std::runtime_error if Zenoh refuses it.
+py::object make_config(const py::object& zenoh, const TransportOptions& opt) {
+  py::module_ json = py::module_::import("json");
+  py::object conf;
+  const bool file = !opt.config_file.empty();
+  try {
+    conf = file ? zenoh.attr("Config").attr("from_file")(opt.config_file) : zenoh.attr("Config")();
+  } catch (const py::error_already_set& e) {
+    throw std::runtime_error("Zenoh config file " + opt.config_file + ": " + e.what());
+  }
+  auto ins = [&](const char* k, const std::string& v) {
+    try {
+      conf.attr("insert_json5")(k, v);
+    } catch (const py::error_already_set& e) {
+      throw std::runtime_error(std::string("Zenoh setting ") + k + ": " + e.what());
+    }
+  };
+  auto quoted = [&](const std::string& v) { return py::str(json.attr("dumps")(v)).cast<std::string>(); };
+  if (!file) {
+    ins("mode", "\"client\"");
+    ins("scouting/multicast/enabled", "false");
+    ins("transport/link/tx/lease", std::to_string(opt.link_lease_ms));
+  }
+  if (!opt.connect.empty() || !file) {
+    py::list endpoints = split_endpoints(opt.connect.empty() ? kDefaultEndpoint : opt.connect);
+    ins("connect/endpoints", py::str(json.attr("dumps")(endpoints)).cast<std::string>());
+  }
+  if (!opt.user.empty()) {
+    ins("transport/auth/usrpwd/user", quoted(opt.user));
+    ins("transport/auth/usrpwd/password", quoted(opt.password));
+  }
+  return conf;
+}
+
+}  // namespace
+
+std::string ZenohTransport::check(const TransportOptions& opt) {
+  py::scoped_interpreter interpreter(false);
+  py::module_ zenoh = import_zenoh(opt.pythonpath);
+  make_config(zenoh, opt);
+  std::string who = opt.user.empty() ? std::string("no credentials of its own") : "user " + opt.user;
+  return "connect " + opt.describe() + ", " + who +
+         (opt.config_file.empty() ? std::string() : ", Zenoh config " + opt.config_file);
+}
+
 struct ZenohTransport::Impl {
   TransportOptions opt;
   TransportHandlers h;
@@ -26,29 +100,12 @@ struct ZenohTransport::Impl {
   void start() {
     py::initialize_interpreter(false);  // no Python signal handlers: the C++ main owns SIGINT/SIGTERM
     interpreter = true;
-    py::module_ site = py::module_::import("site");
-    std::string paths = opt.pythonpath;
-    std::stringstream ss(paths);
-    std::string p;
-    while (std::getline(ss, p, ':'))
-      if (!p.empty()) site.attr("addsitedir")(p);
-    try {
-      zenoh = py::module_::import("zenoh");
-    } catch (const py::error_already_set& e) {
-      throw std::runtime_error(std::string("cannot import the eclipse-zenoh Python package (site dirs '") + paths +
-                               "'; set UNOPUSH_PYTHONPATH or --pythonpath): " + e.what());
-    }
-    py::module_ json = py::module_::import("json");
-    py::object conf = zenoh.attr("Config")();
-    auto ins = [&](const char* k, const std::string& v) { conf.attr("insert_json5")(k, v); };
-    ins("mode", "\"client\"");
-    ins("connect/endpoints", py::str(json.attr("dumps")(py::make_tuple(opt.connect))).cast<std::string>());
-    ins("scouting/multicast/enabled", "false");
-    ins("transport/link/tx/lease", std::to_string(opt.link_lease_ms));
+    zenoh = import_zenoh(opt.pythonpath);
+    py::object conf = make_config(zenoh, opt);
     try {
       session = zenoh.attr("open")(conf);
     } catch (const py::error_already_set& e) {
-      throw std::runtime_error("cannot open a Zenoh session to " + opt.connect + ": " + e.what());
+      throw std::runtime_error("cannot open a Zenoh session to " + opt.describe() + ": " + e.what());
     }
     k_image = contract::key_expr(opt.prefix, contract::kCameraImage, opt.camera);
     k_info = contract::key_expr(opt.prefix, contract::kCameraInfo, opt.camera);

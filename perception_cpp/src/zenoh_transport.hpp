@@ -17,12 +17,27 @@
 
 namespace unop {
 
+inline constexpr const char* kDefaultEndpoint = "tcp/127.0.0.1:7447";
+
+// The Zenoh settings are built as the Python processes build theirs (unopush.transport.session):
+// without a config file, a client of `connect` (default kDefaultEndpoint) with multicast scouting off
+// and a short link lease; a config file replaces those defaults, and `connect` and the credentials
+// go on top of it.
 struct TransportOptions {
-  std::string connect = "tcp/127.0.0.1:7447";
+  std::string connect;      // endpoints, ','-separated; empty: the config file's, else kDefaultEndpoint
+  std::string config_file;  // a Zenoh JSON5 config file (-c/--zenoh-config, ZENOH_CONFIG)
+  std::string user;         // router credentials (UNOPUSH_ZENOH_USER / UNOPUSH_ZENOH_PASSWORD); empty: the
+  std::string password;     // config file's, if any
   std::string prefix = "uno/panda";
   std::string camera = "top";
   std::string pythonpath;  // extra site dirs, ':'-separated (default: the venv's site-packages, compiled in)
   int link_lease_ms = 1000;
+
+  // the endpoints in a few words, for messages and the status detail
+  std::string describe() const {
+    if (!connect.empty()) return connect;
+    return config_file.empty() ? kDefaultEndpoint : "the endpoints of " + config_file;
+  }
 };
 
 struct TransportHandlers {
@@ -38,6 +53,9 @@ struct TransportHandlers {
 class ZenohTransport {
  public:
   ZenohTransport(const TransportOptions& opt, TransportHandlers handlers);  // throws std::runtime_error
+  // Build the Zenoh config without opening a session (--check-config): a one-line summary, or
+  // std::runtime_error with Zenoh's reason. Starts and stops its own interpreter: call it alone.
+  static std::string check(const TransportOptions& opt);
   ~ZenohTransport();
   ZenohTransport(const ZenohTransport&) = delete;
   ZenohTransport& operator=(const ZenohTransport&) = delete;

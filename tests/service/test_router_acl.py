@@ -3,26 +3,20 @@ operators may send goals but not command the robot; the service may."""
 
 from __future__ import annotations
 
-import re
 import time
-from pathlib import Path
 
 import pytest
 from unopush.errors import TransportError
 from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
 
-REPO = Path(__file__).resolve().parents[2]
+from tests.support.deploy import secured_router_config
+
 USERS = {"service": "s3", "endpoint": "e3", "perception": "p3", "operator": "o3"}
 
 
 @pytest.fixture
 def secured_router(tmp_path):
-    users = tmp_path / "users.txt"
-    users.write_text("".join(f"{u}:{p}\n" for u, p in USERS.items()))
-    text = (REPO / "deploy" / "router.json5").read_text()
-    text = re.sub(r'dictionary_file: "[^"]+"', f'dictionary_file: "{users}"', text)
-    config = tmp_path / "router.json5"
-    config.write_text(text)
+    config = secured_router_config(tmp_path, USERS)
     endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
     router = open_router(endpoint, str(config))
     yield endpoint

@@ -1,10 +1,11 @@
 """The command-line options every UNO Push command shares, and their one reading order.
 
 Zenoh options are zenohd's: ``-e/--connect`` and ``-l/--listen`` (repeatable, or comma-separated),
-``-m/--mode``, ``-c/--config FILE`` (a Zenoh JSON5 config) and ``--cfg KEY:VALUE`` (repeatable,
-JSON5 value). Every value is read as: command line > environment > config file > default, with the
-environment variables ``UNOPUSH_CONNECT`` (endpoints), ``UNOPUSH_PREFIX`` (key prefix) and
-``ZENOH_CONFIG`` (config file), the ones the deploy/ units set.
+``-m/--mode``, ``-c/--zenoh-config FILE`` (a Zenoh JSON5 config; ``--config`` is the older name) and
+``--cfg KEY:VALUE`` (repeatable, JSON5 value). Every value is read as: command line > environment >
+config file > default, with the environment variables ``UNOPUSH_CONNECT`` (endpoints),
+``UNOPUSH_PREFIX`` (key prefix) and ``ZENOH_CONFIG`` (config file), and the credentials
+``UNOPUSH_ZENOH_USER`` / ``UNOPUSH_ZENOH_PASSWORD``: the ones the deploy/ environment files set.
 
 Logging is ``--log-level LEVEL`` everywhere, with ``-v/--verbose`` an alias of ``--log-level DEBUG``.
 Options are words with the unit as suffix (``--horizon``, ``--samples``, ``--pushes``,
@@ -73,7 +74,7 @@ def add_zenoh(parser: argparse.ArgumentParser, *, listen: bool = True, prefix: b
         g.add_argument("-l", "--listen", action="append", metavar="ENDPOINT",
                        help="endpoint to listen on, repeatable (peer or router mode)")
     g.add_argument("-m", "--mode", choices=MODES, dest="zenoh_mode", help="Zenoh session mode (default client)")
-    g.add_argument("-c", "--config", metavar="FILE", dest="zenoh_config",
+    g.add_argument("-c", "--zenoh-config", "--config", metavar="FILE", dest="zenoh_config",
                    help=f"Zenoh JSON5 config file, replacing the built-in defaults (${ENV_ZENOH_CONFIG})")
     g.add_argument("--cfg", action="append", metavar="KEY:VALUE", type=_cfg_item,
                    help="one Zenoh config change, e.g. 'transport/link/tx/lease:2000' (JSON5 value), repeatable")
@@ -127,7 +128,7 @@ def add_log_level(parser: argparse.ArgumentParser, default: str) -> None:
 
 def component_config(zenoh_file: str | None, explicit: str | None, fields: set[str], flag: str) -> tuple[str | None,
                                                                                                        str | None]:
-    """(Zenoh config file, component config file) from ``-c/--config`` and the component's own flag.
+    """(Zenoh config file, component config file) from ``-c/--zenoh-config`` and the component's own flag.
 
     ``--config`` used to name the component's own JSON file (``unopush serve --config service.json``);
     such a file (a JSON object with keys of the component's config that Zenoh does not know) is still

@@ -1,4 +1,7 @@
-"""`unopush router`: a Zenoh router inside a Python session (no zenohd binary needed)."""
+"""`unopush router`: a Zenoh router inside a Python session (no zenohd binary needed).
+
+``-c/--zenoh-config FILE`` (older name ``--config``) is the router's JSON5 config, e.g. deploy/router.json5
+with authentication and access control; ``--listen`` replaces the endpoints it lists."""
 
 from __future__ import annotations
 
@@ -16,7 +19,8 @@ log = logging.getLogger("unopush.router")
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="unopush router", description=__doc__)
     parser.add_argument("--listen", default="tcp/127.0.0.1:7447", help="Zenoh endpoint to listen on")
-    parser.add_argument("--config", default=None, help="json5 router config (e.g. deploy/router.json5)")
+    parser.add_argument("-c", "--zenoh-config", "--config", dest="config", metavar="FILE", default=None,
+                        help="json5 router config (e.g. deploy/router.json5)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s router %(levelname)s %(message)s")
     stop = threading.Event()

@@ -2,10 +2,10 @@
 
 Without a Zenoh config file, a session is a client of one router (``tcp/127.0.0.1:7447``) with
 multicast scouting off (deterministic, works in sandboxes) and a short link lease so a frozen peer is
-noticed within about a second. A config file (``-c/--config`` or ``ZENOH_CONFIG``) replaces these
-defaults, as it does for zenohd; the explicit options (endpoints, mode, ``--cfg KEY:VALUE``) always go
-on top of it. How the command line and the environment fill a :class:`ZenohConfig` is in
-``unopush.client.options``.
+noticed within about a second. A config file (``-c/--zenoh-config``, older name ``--config``, or
+``ZENOH_CONFIG``) replaces these defaults, as it does for zenohd; the explicit options (endpoints, mode,
+``--cfg KEY:VALUE``) and the credentials of the environment always go on top of it. How the command
+line and the environment fill a :class:`ZenohConfig` is in ``unopush.client.options``.
 
 Zenoh's errors carry Rust source paths and debug dumps; they are translated here, at the boundary,
 into :class:`~unopush.errors.ConfigError` (a setting Zenoh refuses) and
@@ -18,6 +18,7 @@ import json
 import os
 import re
 import socket
+from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
 
 import zenoh
@@ -172,17 +173,37 @@ def open_session(config: ZenohConfig) -> zenoh.Session:
 
     Options this process's command line set (:func:`set_process_options`) fill what ``config`` leaves
     unset. Credentials come from the config or, for processes started by systemd units, from the
-    environment variables UNOPUSH_ZENOH_USER / UNOPUSH_ZENOH_PASSWORD."""
+    environment variables UNOPUSH_ZENOH_USER / UNOPUSH_ZENOH_PASSWORD (:func:`with_environment_credentials`)."""
     if _process_options is not None:
         config = config.over(_process_options)
-    if config.user is None and os.environ.get("UNOPUSH_ZENOH_USER"):
-        config = replace(config, user=os.environ["UNOPUSH_ZENOH_USER"],
-                         password=os.environ.get("UNOPUSH_ZENOH_PASSWORD", ""))
+    config = with_environment_credentials(config)
     conf = config.to_zenoh()
     try:
         return zenoh.open(conf)
     except Exception as exc:  # zenoh raises ZError, a plain Exception subclass
         raise TransportError(f"cannot open a Zenoh session to {config.describe()}: {explain(exc)}") from exc
+
+
+ENV_USER = "UNOPUSH_ZENOH_USER"
+ENV_PASSWORD = "UNOPUSH_ZENOH_PASSWORD"
+
+
+def with_environment_credentials(config: ZenohConfig, environ: Mapping[str, str] | None = None) -> ZenohConfig:
+    """``config`` with the credentials of the environment filling what it leaves unset.
+
+    The user comes from the config, else from UNOPUSH_ZENOH_USER; the password from the config, else
+    from UNOPUSH_ZENOH_PASSWORD when that belongs to the same user (so a config file naming the user
+    keeps the secret out of the file, in the unit's environment file). Nothing set anywhere: the
+    credentials of the Zenoh config file, if any, apply."""
+    env = os.environ if environ is None else environ
+    env_user = env.get(ENV_USER) or None
+    if config.user is None and env_user is None:
+        return config
+    user = config.user or env_user
+    password = config.password
+    if password is None and env_user in (None, user):
+        password = env.get(ENV_PASSWORD, "")
+    return replace(config, user=user, password=password)
 
 
 def router_config(listen: str, config_file: str | None = None) -> zenoh.Config:
