@@ -28,6 +28,8 @@ class ServiceStack:
         # without perception the sim skips rendering and publishes its true poses (fast)
         self.sim_args = () if perception else ("--no-camera", "--truth-as-pose")
         self.router = None
+        # per-process environment on top of this one ("sim", "perception", "service"), e.g. credentials
+        self.process_env: dict[str, dict[str, str]] = {}
         self.sim: ManagedProcess | None = None
         self.sidecar: ManagedProcess | None = None
         self.service: ManagedProcess | None = None
@@ -40,21 +42,34 @@ class ServiceStack:
     def start_sim(self) -> ManagedProcess:
         mode = "--lockstep" if self.clock_args else "--realtime"
         self.sim = unopush("sim", *self.common, mode, "--object", self.object_name, *self.sim_args,
-                           name="sim").start()
+                           name="sim", env=self.process_env.get("sim")).start()
         return self.sim
 
     def start_service(self) -> ManagedProcess:
         self.service = unopush("serve", *self.common, *self.clock_args, "--store", str(self.tmp / "models"),
-                               "--runs", str(self.tmp / "runs"), name="service").start()
+                               "--runs", str(self.tmp / "runs"), name="service",
+                               env=self.process_env.get("service")).start()
         return self.service
 
-    def start(self) -> ServiceStack:
+    def start_router(self) -> None:
         self.router = open_router(self.endpoint)
-        self.session = open_session(ZenohConfig(connect=self.endpoint))
+
+    def stop_router(self) -> None:
+        if self.router is not None:
+            self.router.close()
+
+    def client_config(self) -> ZenohConfig:
+        """The Zenoh options of the test's own session."""
+        return ZenohConfig(connect=self.endpoint)
+
+    def start(self) -> ServiceStack:
+        self.start_router()
+        self.session = open_session(self.client_config())
         self.start_sim()
         if self.perception:
             self.sidecar = ManagedProcess([str(PERCEPTION_BINARY), *self.common, "--tags", str(TAGS_FILE)],
-                                          name="uno-perception", ready_timeout_s=30).start()
+                                          name="uno-perception", ready_timeout_s=30,
+                                          env=self.process_env.get("perception")).start()
         self.start_service()
         self.wait_ready()
         return self
@@ -75,8 +90,7 @@ class ServiceStack:
                 proc.stop()
         if self.session is not None:
             self.session.close()
-        if self.router is not None:
-            self.router.close()
+        self.stop_router()
 
     # -- client helpers -----------------------------------------------------------------------
     def get_json(self, key: str, payload: bytes | None = None, timeout_s: float = 5.0) -> list[dict]:
