@@ -79,3 +79,9 @@ def test_a_zenoh_config_file_stays_one(tmp_path):
         str(zenoh_file), None)
     assert component_config(str(REPO / "deploy" / "router.json5"), None, {"mode"}, "--x") == (
         str(REPO / "deploy" / "router.json5"), None)
+
+
+def test_the_zenoh_config_file_has_its_long_name_and_keeps_the_older_one():
+    zenoh_file = str(REPO / "deploy" / "zenoh-client.json5")
+    for flag in ("-c", "--zenoh-config", "--config"):
+        assert zenoh_config(parse(flag, zenoh_file), environ={}).config_file == zenoh_file

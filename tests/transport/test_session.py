@@ -87,3 +87,16 @@ def test_process_options_fill_what_an_endpoint_leaves_unset(router_endpoint, mon
     session.set_process_options(ZenohConfig(cfg=('mode:"bogus"',)))
     with pytest.raises(ConfigError):
         open_session(ZenohConfig(connect=router_endpoint))
+
+
+def test_credentials_come_from_the_config_else_from_the_environment():
+    env = {"UNOPUSH_ZENOH_USER": "sim", "UNOPUSH_ZENOH_PASSWORD": "pw"}
+    with_env = session.with_environment_credentials
+    assert with_env(ZenohConfig(), {}) == ZenohConfig()  # nothing set: the config file's, if any
+    assert (with_env(ZenohConfig(), env).user, with_env(ZenohConfig(), env).password) == ("sim", "pw")
+    named = with_env(ZenohConfig(user="sim"), env)  # the file names the user, the unit's environment the secret
+    assert (named.user, named.password) == ("sim", "pw")
+    other = with_env(ZenohConfig(user="service"), env)  # another user's password is never taken
+    assert (other.user, other.password) == ("service", None)
+    explicit = with_env(ZenohConfig(user="service", password="s"), env)
+    assert (explicit.user, explicit.password) == ("service", "s")
