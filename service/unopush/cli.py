@@ -116,7 +116,7 @@ def _usage() -> str:
     lines = ["usage: unopush <command> [options]   (unopush <command> --help for its options)", "", "commands:"]
     lines += [f"  {name:<8} {help_}" for name, (_, help_) in COMMANDS.items()]
     lines += ["", "Commands that join a robot's Zenoh network take -e/--connect, -l/--listen, -m/--mode,",
-              "-c/--config FILE.json5, --cfg KEY:VALUE and --prefix, and read UNOPUSH_CONNECT, UNOPUSH_PREFIX",
+              "-c/--zenoh-config FILE.json5, --cfg KEY:VALUE and --prefix, and read UNOPUSH_CONNECT, UNOPUSH_PREFIX",
               "and ZENOH_CONFIG (command line > environment > config file > default; docs/client.md)."]
     return "\n".join(lines)
 
