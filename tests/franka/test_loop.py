@@ -27,6 +27,7 @@ OBJECT = "X"                  # a cylinder: radius 0.05 m, height 0.06 m (its an
 RADIUS_M, HEIGHT_M = 0.05, 0.06
 START_XY = (-0.08, 0.0)       # table frame; the approach behind it (x ~ -0.15) is inside the workspace
 LINE_M = 0.03                 # along +x, anchored at the object
+PUSH_SPEED_MPS = 0.08         # faster than the 0.05 m/s default: the goal takes less wall time
 GOAL_TIMEOUT_S = 90.0
 # Speed in wall-clock time from the reported positions: franky-sim runs slower than real time, so the
 # velocities it reports (robot time) exceed the wall-clock speed of the streamed targets (0.13-0.16 m/s
@@ -90,7 +91,7 @@ def test_the_service_pushes_a_disc_along_a_line_through_the_franka_bridge(stack,
         stack.start_service()
         stack.wait_ready(60)
         g = goal(reference={"kind": "waypoints", "points": [[0.0, 0.0], [LINE_M, 0.0]]}, anchor="object",
-                 models={"source": "analytic", "spec": builtin_spec_data(OBJECT)})
+                 models={"source": "analytic", "spec": builtin_spec_data(OBJECT)}, speed_mps=PUSH_SPEED_MPS)
         reply = stack.send(g)
         assert reply["accepted"], reply
         result = stack.wait_result(g["goal_id"], GOAL_TIMEOUT_S)
