@@ -469,7 +469,8 @@ int main(int argc, char** argv) {
   if (opt.bench > 0) return run_bench(opt, tags);
   if (opt.check_config) {
     try {
-      std::printf("uno-perception: configuration ok: %zu tags, %s\n", tags.tags.size(),
+      std::printf("uno-perception: configuration ok: %zu tags, prefix %s, camera %s, %s\n", tags.tags.size(),
+                  opt.transport.prefix.c_str(), opt.transport.camera.c_str(),
                   ZenohTransport::check(opt.transport).c_str());
     } catch (const std::exception& e) {
       std::fprintf(stderr, "uno-perception: %s\n", e.what());
