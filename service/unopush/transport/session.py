@@ -29,6 +29,8 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 LINK_LEASE_MS = 1000  # a frozen peer is seen as gone after ~0.75 s (measured on this machine)
 MODES = ("peer", "client", "router")
 DEFAULT_MODE = "client"
+ENV_USER = "UNOPUSH_ZENOH_USER"          # router credentials of a process (a systemd unit's environment file)
+ENV_PASSWORD = "UNOPUSH_ZENOH_PASSWORD"
 
 Endpoints = tuple[str, ...]
 
@@ -182,10 +184,6 @@ def open_session(config: ZenohConfig) -> zenoh.Session:
         return zenoh.open(conf)
     except Exception as exc:  # zenoh raises ZError, a plain Exception subclass
         raise TransportError(f"cannot open a Zenoh session to {config.describe()}: {explain(exc)}") from exc
-
-
-ENV_USER = "UNOPUSH_ZENOH_USER"
-ENV_PASSWORD = "UNOPUSH_ZENOH_PASSWORD"
 
 
 def with_environment_credentials(config: ZenohConfig, environ: Mapping[str, str] | None = None) -> ZenohConfig:
