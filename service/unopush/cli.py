@@ -34,6 +34,16 @@ def _franka() -> Main:
     return main
 
 
+def _camera() -> Main:
+    from unopush.camera.cli import main
+    return main
+
+
+def _calibrate() -> Main:
+    from unopush.calibration.cli import main
+    return main
+
+
 def _router() -> Main:
     from unopush.stack.router_main import main
     return main
@@ -99,6 +109,8 @@ COMMANDS: dict[str, tuple[Callable[[], Main], str]] = {
     "study": (_study, "closed-loop precision studies printing JSON"),
     "sim": (_sim, "the PyBullet endpoint process and its scene control (reset, truth)"),
     "franka": (_franka, "the Franka robot endpoint (franky/libfranka)"),
+    "camera": (_camera, "the camera endpoint (V4L2/UVC, RealSense, video file or image folder)"),
+    "calibrate": (_calibrate, "camera intrinsics, camera in the table frame, table in the robot frame"),
     "router": (_router, "a Zenoh router in a Python session"),
     "serve": (_serve, "the control service (20 Hz loop, goals, model store)"),
     "up": (_up, "the whole stack as supervised children"),
