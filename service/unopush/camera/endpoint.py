@@ -11,7 +11,7 @@ import logging
 import os
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import zenoh
 
@@ -24,6 +24,8 @@ log = logging.getLogger(__name__)
 VERSION = "0.1.0"
 STATUS_PERIOD_S = 1.0      # wall: status heartbeat and camera info
 RETRY_PERIOD_S = 0.5       # wall: after a failed capture
+REPLAY_WAIT_S = 2.0        # wall: longest wait of a replay for its first subscriber
+LINGER_S = 0.3             # wall: at the end of a replay, so its last frame leaves before the session closes
 COMPONENT = "camera"
 
 
@@ -50,7 +52,6 @@ class CameraEndpoint:
         self._stop = threading.Event()
         self._seq = 0
         self._first: Frame | None = None
-        self._status_bytes = b""
         self._entities: list = []
 
     # -- lifecycle --------------------------------------------------------------------------------
@@ -97,22 +98,25 @@ class CameraEndpoint:
         except Exception:  # noqa: BLE001 - closing at shutdown
             pass
 
-    # -- Zenoh callbacks (answer from ready bytes only) -------------------------------------------
+    # -- Zenoh callbacks (no I/O but the reply) -----------------------------------------------------
 
     def _on_info_query(self, query: zenoh.Query) -> None:
         if self.info is not None:
             query.reply(query.key_expr, self.info.to_bytes(), encoding=JSON_ENCODING)
 
     def _on_status_query(self, query: zenoh.Query) -> None:
-        query.reply(query.key_expr, self._status_bytes, encoding=JSON_ENCODING)
+        # fresh, not the last heartbeat's: the counters only grow and are copied whole
+        query.reply(query.key_expr, self.status().to_bytes(), encoding=JSON_ENCODING)
 
     # -- the capture thread -----------------------------------------------------------------------
 
     def _capture_main(self) -> None:
         period = self._period_s()
-        next_frame = time.monotonic()
         next_status = time.monotonic() + STATUS_PERIOD_S
         frame, self._first = self._first, None
+        if period > 0:
+            self._wait_for_subscriber()
+        next_frame = time.monotonic() - period  # the first frame at once
         while not self._stop.is_set():
             if time.monotonic() >= next_status:
                 next_status = time.monotonic() + STATUS_PERIOD_S
@@ -120,15 +124,25 @@ class CameraEndpoint:
             if frame is None:
                 frame = self._capture()
                 if frame is None and self.state == "ended":
+                    self._stop.wait(LINGER_S)
                     break
                 if frame is None:
                     continue
-            if period > 0:
-                next_frame = max(next_frame + period, time.monotonic() - period)  # no burst after a stall
+            if period > 0:  # a replay: its frame is "captured" when its slot comes
+                next_frame = max(next_frame + period, time.monotonic())  # no burst after a stall
                 self._stop.wait(max(0.0, next_frame - time.monotonic()))
+                frame = replace(frame, stamp_s=time.time())
             self._publish(frame)
             frame = None
         self._heartbeat()
+
+    def _wait_for_subscriber(self) -> None:
+        """A replay starts once a subscriber is known (or after REPLAY_WAIT_S), so that its first
+        frames are not put before the router has told this new session who listens."""
+        deadline = time.monotonic() + REPLAY_WAIT_S
+        while not self.pub_image.matching_status.matching and time.monotonic() < deadline:
+            if self._stop.wait(0.01):
+                return
 
     def _period_s(self) -> float:
         if not self.source.paced:
@@ -181,7 +195,6 @@ class CameraEndpoint:
                                        "camera_info": self.info_reason, "reason": self.reason})
 
     def _heartbeat(self) -> None:
-        self._status_bytes = self.status().to_bytes()
-        self.pub_status.put(self._status_bytes)
+        self.pub_status.put(self.status().to_bytes())
         if self.info is not None:
             self.pub_info.put(self.info.to_bytes())
