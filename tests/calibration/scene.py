@@ -52,6 +52,18 @@ def chessboard_image(K: np.ndarray, R: np.ndarray, t: np.ndarray, cols: int, row
     return _finish(_warp(tex, H, size, None, 120), size, noise, rng)
 
 
+def charuco_image(K: np.ndarray, R: np.ndarray, t: np.ndarray, board, size: tuple[int, int],
+                  rng: np.random.Generator, noise: float = 1.0) -> np.ndarray:
+    """A cv2.aruco.CharucoBoard, its origin at the corner of its first square, seen by ``x_cam = R x_board + t``."""
+    P, M = 60, 40  # texels per square, white margin
+    cols, rows = board.getChessboardSize()
+    tex = board.generateImage((cols * P + 2 * M, rows * P + 2 * M), marginSize=M)
+    s = board.getSquareLength() / P
+    A = np.array([[s, 0, 0.5 * s - M * s], [0, s, 0.5 * s - M * s], [0, 0, 1.0]])
+    H = K @ np.column_stack([R[:, 0], R[:, 1], t]) @ A
+    return _finish(_warp(tex, H, size, None, 120), size, noise, rng)
+
+
 def tags_on_table(K: np.ndarray, table_from_camera: np.ndarray, tags: list[dict], size: tuple[int, int],
                   rng: np.random.Generator, noise: float = 1.0) -> np.ndarray:
     """Tags ``{id, x, y, yaw, size_m}`` facing up on the table plane z = 0, seen by the camera."""

@@ -13,7 +13,7 @@ from unopush.calibration.files import Intrinsics, read_intrinsics, write_intrins
 from unopush.calibration.intrinsics import calibrate_intrinsics, image_files
 from unopush.errors import ConfigError
 
-from tests.calibration.scene import chessboard_image, rotation
+from tests.calibration.scene import charuco_image, chessboard_image, rotation
 
 SIZE = (640, 480)
 K_TRUE = np.array([[760.0, 0, 322.5], [0, 755.0, 236.0], [0, 0, 1]])
@@ -40,6 +40,20 @@ def test_focal_within_one_percent(board_folder):
     assert abs(i.cx - K_TRUE[0, 2]) < 3 and abs(i.cy - K_TRUE[1, 2]) < 3, i.camera_matrix
     assert i.rms_px < 0.3 and (i.width, i.height) == SIZE
     assert [p.name for p in result.skipped] == ["zz_blank.png"] and len(result.used) == 12
+
+
+def test_charuco_focal_within_one_percent(tmp_path):
+    board = Board("charuco", 7, 5, 0.03, 0.022, "DICT_5X5_100").validate()
+    charuco = cv2.aruco.CharucoBoard((7, 5), 0.03, 0.022, cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_5X5_100))
+    rng = np.random.default_rng(5)
+    centre = np.array([3.5 * 0.03, 2.5 * 0.03, 0.0])
+    for n in range(10):
+        R = rotation(rng.uniform(-0.45, 0.45), rng.uniform(-0.45, 0.45), rng.uniform(-0.3, 0.3))
+        t = np.array([rng.uniform(-0.03, 0.03), rng.uniform(-0.02, 0.02), rng.uniform(0.4, 0.5)]) - R @ centre
+        cv2.imwrite(str(tmp_path / f"c{n:02d}.png"), charuco_image(K_TRUE, R, t, charuco, SIZE, rng))
+    i = calibrate_intrinsics(image_files([tmp_path]), board).intrinsics
+    assert abs(i.fx / K_TRUE[0, 0] - 1) < 0.01 and abs(i.fy / K_TRUE[1, 1] - 1) < 0.01, i.camera_matrix
+    assert i.rms_px < 0.5
 
 
 def test_cli_writes_versioned_yaml(board_folder, tmp_path, capsys):
