@@ -1,5 +1,6 @@
 """`unopush calibrate intrinsics|table|robot`: measure a camera and a cell, write versioned files.
 
+  capture --camera top --count N [--every-s S] --out DIR      (frames of a running `unopush camera`)
   intrinsics IMAGES... --board chessboard|charuco --cols C --rows R --square-m S [--marker-m M] --out camera.yaml
   table IMAGES... --intrinsics camera.yaml --layout table_tags.json --out table.json
   robot --points touched.json --out robot.json [--franka-config franka.json]
@@ -15,13 +16,20 @@ import math
 import sys
 
 from unopush.calibration.boards import Board
-from unopush.client.options import Parser
+from unopush.client.options import Parser, add_zenoh, prefix_of, zenoh_config
 from unopush.errors import ConfigError
 
 
 def parser() -> argparse.ArgumentParser:
     ap = Parser(prog="unopush calibrate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="step", required=True)
+    cap = sub.add_parser("capture", help="save frames of a running camera endpoint as PNG files")
+    cap.add_argument("--camera", default="top", help="camera name in the keys (default top)")
+    cap.add_argument("--count", type=int, default=1, help="frames to save (default 1)")
+    cap.add_argument("--every-s", type=float, default=0.0, help="at least this long between saved frames")
+    cap.add_argument("--timeout-s", type=float, help="give up after this long (default 10 s + count x every-s)")
+    cap.add_argument("--out", required=True, help="folder to save into")
+    add_zenoh(cap)
     intr = sub.add_parser("intrinsics", help="camera matrix and distortion from board images")
     intr.add_argument("images", nargs="+", help="image files or folders of them")
     intr.add_argument("--board", choices=("chessboard", "charuco"), default="chessboard")
@@ -40,7 +48,7 @@ def parser() -> argparse.ArgumentParser:
     robot.add_argument("--points", required=True, help="JSON: pairs of table-frame and robot-frame tip positions")
     robot.add_argument("--out", required=True, help="JSON file with table_pose to write")
     robot.add_argument("--franka-config", help="also set table_pose in this Franka bridge config file")
-    for p in (intr, table, robot):
+    for p in (cap, intr, table, robot):
         p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     return ap
 
@@ -48,7 +56,7 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str]) -> int:
     a = parser().parse_args(argv)
     try:
-        summary = {"intrinsics": _intrinsics, "table": _table, "robot": _robot}[a.step](a)
+        summary = {"capture": _capture, "intrinsics": _intrinsics, "table": _table, "robot": _robot}[a.step](a)
     except ConfigError as exc:
         print(f"unopush calibrate {a.step}: {exc}", file=sys.stderr)
         return 2
@@ -57,6 +65,20 @@ def main(argv: list[str]) -> int:
     else:
         print(" ".join(f"{k}={v}" for k, v in summary.items()))
     return 0
+
+
+def _capture(a: argparse.Namespace) -> dict:
+    from pathlib import Path
+
+    from unopush.calibration.capture import capture
+    from unopush.errors import TransportError
+
+    timeout = a.timeout_s if a.timeout_s is not None else 10.0 + a.count * a.every_s
+    try:
+        saved = capture(zenoh_config(a), prefix_of(a), a.camera, Path(a.out), a.count, a.every_s, timeout)
+    except TransportError as exc:
+        raise ConfigError(str(exc)) from exc
+    return {"out": a.out, "saved": len(saved)}
 
 
 def _intrinsics(a: argparse.Namespace) -> dict:
