@@ -24,6 +24,8 @@ def test_usage_errors_exit_2(capsys):
     assert run(["camera", "--intrinsics", "c.yaml"]) == 2  # no source
     assert "one of the arguments --device --video --folder --realsense is required" in capsys.readouterr().err
     assert run(["camera", "--folder", "a", "--video", "b", "--intrinsics", "c.yaml"]) == 2
+    assert run(["camera", "--folder", "a", "--table", "t.json"]) == 2
+    assert "--table needs --intrinsics" in capsys.readouterr().err
     assert run(["calibrate", "robot", "--out", "o.json"]) == 2
     assert run(["calibrate", "intrinsics", "x", "--board", "charuco", "--cols", "5", "--rows", "4",
                 "--square-m", "0.03", "--out", "o.yaml"]) == 2  # no marker size

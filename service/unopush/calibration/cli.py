@@ -3,6 +3,7 @@
   capture --camera top --count N [--every-s S] --out DIR      (frames of a running `unopush camera`)
   intrinsics IMAGES... --board chessboard|charuco --cols C --rows R --square-m S [--marker-m M] --out camera.yaml
   table IMAGES... --intrinsics camera.yaml --layout table_tags.json --out table.json
+  touch --host HOST --table-xy X Y --points touched.json    (adds the tip the robot reports, franky)
   robot --points touched.json --out robot.json [--franka-config franka.json]
 
 Each prints a one-line summary (or one JSON object with --json) and writes its file atomically.
@@ -44,11 +45,16 @@ def parser() -> argparse.ArgumentParser:
     table.add_argument("--intrinsics", required=True, help="OpenCV YAML of `calibrate intrinsics`")
     table.add_argument("--layout", required=True, help="JSON: tag id -> table x, y, yaw and size (see docs)")
     table.add_argument("--out", required=True, help="JSON file with table_from_camera to write")
+    touch = sub.add_parser("touch", help="add the robot's current tip position to a points file (franky)")
+    touch.add_argument("--host", required=True, help="robot FCI address")
+    touch.add_argument("--table-xy", nargs=2, type=float, required=True, metavar=("X", "Y"),
+                       help="table-frame position of the marked point the tip touches (m)")
+    touch.add_argument("--points", required=True, help="points file to add to (created if missing)")
     robot = sub.add_parser("robot", help="table frame in the robot base frame from touched points")
     robot.add_argument("--points", required=True, help="JSON: pairs of table-frame and robot-frame tip positions")
     robot.add_argument("--out", required=True, help="JSON file with table_pose to write")
     robot.add_argument("--franka-config", help="also set table_pose in this Franka bridge config file")
-    for p in (cap, intr, table, robot):
+    for p in (cap, intr, table, touch, robot):
         p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     return ap
 
@@ -56,7 +62,8 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str]) -> int:
     a = parser().parse_args(argv)
     try:
-        summary = {"capture": _capture, "intrinsics": _intrinsics, "table": _table, "robot": _robot}[a.step](a)
+        summary = {"capture": _capture, "intrinsics": _intrinsics, "table": _table, "touch": _touch,
+                   "robot": _robot}[a.step](a)
     except ConfigError as exc:
         print(f"unopush calibrate {a.step}: {exc}", file=sys.stderr)
         return 2
@@ -113,6 +120,14 @@ def _table(a: argparse.Namespace) -> dict:
             "max_mm": round(result.max_mm, 3),
             "per_tag_mm": {str(k): round(v, 3) for k, v in result.per_tag_mm.items()},
             "reprojection_rms_px": round(result.reprojection_rms_px, 4), "unknown_tags": result.unknown_ids}
+
+
+def _touch(a: argparse.Namespace) -> dict:
+    from unopush.calibration.touch import add_point, read_tip
+
+    tip = read_tip(a.host)
+    count = add_point(a.points, a.table_xy, tip)
+    return {"points": a.points, "count": count, "table": a.table_xy, "robot": [round(v, 5) for v in tip]}
 
 
 def _robot(a: argparse.Namespace) -> dict:

@@ -1,10 +1,10 @@
-"""`unopush camera (--device DEV | --video FILE | --folder DIR | --realsense [SERIAL]) --intrinsics camera.yaml
-[--table table.json] [--camera top] [-e ROUTER] [--prefix PREFIX] [...]`: serve camera/<cam>/image and
+"""`unopush camera (--device DEV | --video FILE | --folder DIR | --realsense [SERIAL]) [--intrinsics camera.yaml
+--table table.json] [--camera top] [-e ROUTER] [--prefix PREFIX] [...]`: serve camera/<cam>/image and
 camera/<cam>/info for the perception sidecar. Prints ``READY camera <prefix>/camera/<cam>`` when it serves;
 SIGINT/SIGTERM stop it. A replay without --loop ends the process (exit 0) after its last frame.
 
-Without --table, frames are served but no camera info (the sidecar then computes no poses): enough to
-record the images `unopush calibrate table` needs.
+Without --table (and --intrinsics), frames are served but no camera info (the sidecar then computes no
+poses): enough to record the images `unopush calibrate intrinsics` and `unopush calibrate table` need.
 
 Exit codes: 0 clean stop, 2 invalid configuration (or a source that cannot be opened), 3 no Zenoh router."""
 
@@ -28,8 +28,8 @@ def parser() -> argparse.ArgumentParser:
     src.add_argument("--realsense", metavar="SERIAL", nargs="?", const="",
                      help="an Intel RealSense colour stream (the first device without SERIAL; needs pyrealsense2)")
     ap.add_argument("--camera", default="top", help="camera name in the keys (default top)")
-    ap.add_argument("--intrinsics", required=True, help="OpenCV YAML: camera_matrix, distortion_coefficients, "
-                    "image_width, image_height (unopush calibrate intrinsics)")
+    ap.add_argument("--intrinsics", help="OpenCV YAML: camera_matrix, distortion_coefficients, image_width, "
+                    "image_height (unopush calibrate intrinsics); needed with --table")
     ap.add_argument("--table", help="table calibration JSON with table_from_camera (unopush calibrate table)")
     ap.add_argument("--encoding", choices=("mono8", "rgb8"), default="mono8", help="published pixels (default mono8)")
     ap.add_argument("--width", type=int, help="live sources: requested frame width")
@@ -73,6 +73,10 @@ def _info(a: argparse.Namespace):
     from unopush.calibration.files import read_intrinsics, read_table
     from unopush.camera.info import camera_info
 
+    if a.intrinsics is None:
+        if a.table is not None:
+            raise ConfigError("--table needs --intrinsics")
+        return None, "no calibration (--intrinsics, --table): frames only"
     intr = read_intrinsics(a.intrinsics)
     if a.table is None:
         return None, "no table calibration (--table): frames only"

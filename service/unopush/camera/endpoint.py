@@ -59,8 +59,12 @@ class CameraEndpoint:
     def start(self) -> None:
         """Open the source (its first frame is checked against the info), then Zenoh, then capture."""
         self.source.open()
-        self._first = self._read_first()
-        self.session = open_session(self.zenoh_config)
+        try:
+            self._first = self._read_first()
+            self.session = open_session(self.zenoh_config)
+        except BaseException:
+            self.source.close()  # the device is free again before the process reports the error
+            raise
         k, s, cam = self.keys, self.session, self.settings.camera
         self.pub_image = s.declare_publisher(k.camera_image(cam), congestion_control=zenoh.CongestionControl.DROP)
         self.pub_info = s.declare_publisher(k.camera_info(cam), encoding=JSON_ENCODING)
