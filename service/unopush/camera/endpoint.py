@@ -47,7 +47,8 @@ class CameraEndpoint:
         self.state = "starting"
         self.reason = ""
         self.counters = {"frames": 0, "capture_errors": 0, "size_mismatch": 0}
-        self.timing: dict[str, float] = {}
+        # every key present from the start: status() copies these dicts from Zenoh's threads
+        self.timing = {"capture_ms": 0.0, "publish_ms": 0.0, "capture_to_publish_ms": 0.0}
         self.thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._seq = 0
@@ -118,7 +119,7 @@ class CameraEndpoint:
         period = self._period_s()
         next_status = time.monotonic() + STATUS_PERIOD_S
         frame, self._first = self._first, None
-        if period > 0:
+        if self.source.paced:
             self._wait_for_subscriber()
         next_frame = time.monotonic() - period  # the first frame at once
         while not self._stop.is_set():
@@ -158,10 +159,11 @@ class CameraEndpoint:
         t = time.perf_counter()
         try:
             frame = self.source.read()
-        except (CaptureError, ConfigError) as exc:
+        except Exception as exc:  # noqa: BLE001 - a device hiccup (CaptureError, cv2.error) is retried, never fatal
             self.counters["capture_errors"] += 1
-            self.state, self.reason = "fault", str(exc)
-            log.warning("%s", exc)
+            known = isinstance(exc, CaptureError | ConfigError)
+            self.state, self.reason = "fault", str(exc) if known else f"{type(exc).__name__}: {exc}"
+            log.warning("capture failed: %s", self.reason)
             self._stop.wait(RETRY_PERIOD_S)
             return None
         if frame is None:
