@@ -7,6 +7,7 @@ import it only when it runs, so that importing the CLI stays cheap (no PyBullet 
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable
 
@@ -133,6 +134,16 @@ def _usage() -> str:
     return "\n".join(lines)
 
 
+def _terminate_like_interrupt() -> None:
+    """SIGTERM unwinds like Ctrl-C (``KeyboardInterrupt`` in the main thread), so ``with`` blocks and
+    ``finally`` clauses run: a study or bench stops the stack it started instead of leaving its
+    children behind. Commands with their own handlers (serve, sim, up, ...) replace this one."""
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, interrupt)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
@@ -142,6 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     if name not in COMMANDS:
         print(f"unopush: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
         return 2
+    _terminate_like_interrupt()
     try:
         command_main = COMMANDS[name][0]()
         return int(command_main(rest) or 0)
