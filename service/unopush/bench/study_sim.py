@@ -1,14 +1,16 @@
 """`unopush study sim [--json] [--objects A,B,C,D | SPEC.json ...] [--settings 1,2,3,4] [--pushes 10]
-[--samples 50] [--horizon 20] [--perception] [--radius-m 0.15] [--anchor auto|object]
+[--samples 50] [--horizon 20] [--perception] [--reference circle|square] [--radius-m 0.15] [--side-m 0.2]
+[--anchor auto|object]
 [--service-config FILE] [--controller learned|analytic]`: the paper's transfer study on the PyBullet
 simulation, end to end.
 
 Starts the whole stack (router, lockstep sim, service; the perception sidecar with ``--perception``,
 otherwise the sim's true poses and no rendering, which is much faster), learns a model on X from N
 random pushes, learns one on each target when settings #3/#4 are asked for, then for every object and
-setting puts the object at the same start pose and tracks the circle through the service (with the
-goal's ``anchor: auto``: the circle through the object turned to keep the largest margin to the workspace
-edge; ``--anchor object`` anchors it at the object as before):
+setting puts the object at the same start pose and tracks the reference (a circle of ``--radius-m``, or a
+square of ``--side-m``) through the service (with the goal's ``anchor: auto``: the reference through the
+object turned to keep the largest margin to the workspace edge; ``--anchor object`` anchors it at the
+object as before):
 
 * #1 learned on X, transferred, no online update;   #2 learned on X, transferred, with update;
 * #3 learned on the target, no update;              #4 learned on the target, with update.
@@ -121,7 +123,8 @@ def run(args) -> dict:
                     if analytic:
                         model, models = "analytic", {"source": "analytic", "spec": _spec_data(obj)}
                     _reset(client, obj, START_POSE)
-                    ref = {"kind": "circle", "radius_m": args.radius}
+                    ref = ({"kind": "circle", "radius_m": args.radius} if args.reference == "circle"
+                           else {"kind": "square", "side_m": args.side})
                     res = submit_and_wait(client, _goal(ref, models, update, args), args.timeout)
                     row = {"object": label, "setting": setting, "model": model, "online_update": update}
                     if analytic:
@@ -140,7 +143,9 @@ def run(args) -> dict:
         done = [r["mae_mm"] for r in rows if r["status"] == "succeeded" and r["mae_mm"] is not None]
         summary[f"#{setting}"] = {"completed": f"{len(done)}/{len(rows)}",
                                   "mean_mae_mm": round(statistics.fmean(done), 3) if done else None}
-    out = {"study": "sim", "N": args.N, "Q": args.Q, "L": args.L, "radius_m": args.radius, "anchor": args.anchor,
+    shape = {"radius_m": args.radius} if args.reference == "circle" else {"side_m": args.side}
+    out = {"study": "sim", "N": args.N, "Q": args.Q, "L": args.L, "reference": args.reference, **shape,
+           "anchor": args.anchor,
            "pose_source": "perception" if args.perception else "truth", "service_config": args.service_config,
            "runs": runs, "summary": summary}
     if args.controller != "learned":
@@ -164,6 +169,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--radius-m", dest="radius", type=float, default=0.15, help="circle radius (default 0.15 m)")
     add_alias(p, "--radius", dest="radius", type=float)
+    p.add_argument("--reference", choices=["circle", "square"], default="circle",
+                   help="the reference every run tracks (default circle)")
+    p.add_argument("--side-m", dest="side", type=float, default=0.2, help="square side (default 0.2 m)")
     p.add_argument("--anchor", choices=["auto", "object"], default="auto",
                    help="the circle anchored at the object (its centre radius to the object's left), or (auto, "
                    "default) turned about the object to keep the largest margin to the workspace edge")
