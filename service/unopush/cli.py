@@ -12,6 +12,19 @@ from collections.abc import Callable
 
 Main = Callable[[list[str]], int]
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
+EXIT_MISSING_EXTRA = 2
+# optional dependencies a command may import when it runs: top-level module -> (what it is, the extra)
+EXTRAS = {"pybullet": ("PyBullet", "sim"), "pybullet_data": ("PyBullet", "sim"), "franky": ("franky", "franka"),
+          "pyrealsense2": ("pyrealsense2", "realsense")}
+
+
+def missing_extra(exc: ModuleNotFoundError) -> str | None:
+    """The install hint when ``exc`` is a missing optional dependency, else None."""
+    top = (exc.name or "").split(".")[0]
+    if top not in EXTRAS:
+        return None
+    what, extra = EXTRAS[top]
+    return f"{what} is not installed: pip install 'unopush[{extra}]'"
 
 
 def _bench() -> Main:
@@ -133,6 +146,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         command_main = COMMANDS[name][0]()
         return int(command_main(rest) or 0)
+    except ModuleNotFoundError as exc:
+        hint = missing_extra(exc)
+        if hint is None:
+            raise
+        print(f"unopush {name}: {hint}", file=sys.stderr)
+        return EXIT_MISSING_EXTRA
     except KeyboardInterrupt:  # commands that run something cancel it themselves; none prints a traceback
         print(f"unopush {name}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -10,7 +10,8 @@ import uuid
 from pathlib import Path
 
 from unopush.protocol import GoalResult, Keys, decode
-from unopush.stack.supervisor import PERCEPTION_BINARY, TAGS_FILE
+from unopush.stack.sidecar import find_perception_binary
+from unopush.tagmap import shipped_tag_map_path
 from unopush.transport.aio import get_blocking
 from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
 
@@ -53,7 +54,8 @@ class ServiceStack:
         self.session = open_session(ZenohConfig(connect=self.endpoint))
         self.start_sim()
         if self.perception:
-            self.sidecar = ManagedProcess([str(PERCEPTION_BINARY), *self.common, "--tags", str(TAGS_FILE)],
+            sidecar = [str(find_perception_binary()), *self.common, "--tags", str(shipped_tag_map_path())]
+            self.sidecar = ManagedProcess(sidecar,
                                           name="uno-perception", ready_timeout_s=30).start()
         self.start_service()
         self.wait_ready()

@@ -4,14 +4,14 @@ the service: learn on X from 10 pushes, then track the 0.15 m circle with poses 
 from __future__ import annotations
 
 import pytest
-from unopush.stack.supervisor import PERCEPTION_BINARY
+from unopush.stack.sidecar import find_perception_binary
 
 from tests.service.stack import ServiceStack, goal
 
 # the lockstep run renders ~3000 frames (~60-130 ms each with the CPU renderer): on a loaded 2-core
 # machine that alone passes the suite's 300 s default, so this test gets its own bound
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(1200),
-              pytest.mark.skipif(not PERCEPTION_BINARY.exists(), reason="uno-perception not built (make cpp)")]
+              pytest.mark.skipif(find_perception_binary() is None, reason="uno-perception not built (make cpp)")]
 
 MAE_BOUND_MM = 5.0   # circle r = 0.15 m with perception poses (sidecar error ~0.2 mm on these renders)
 

@@ -178,7 +178,7 @@ class FrankaBridge:
         try:
             import franky
         except ImportError as exc:
-            raise EndpointError(f"franky-control is not installed: {exc}") from exc
+            raise EndpointError(f"franky-control is not installed ({exc}): pip install 'unopush[franka]'") from exc
         self._franky = franky
         rt = franky.RealtimeConfig.Ignore
         robot = self._call(f"connect to {self.cfg.host}", franky.Robot, self.cfg.host, realtime_config=rt)

@@ -1,7 +1,9 @@
 """`unopush serve`: the long-running control service.
 
 Settings come from the defaults, then ``--service-config FILE``, then the environment
-(``UNOPUSH_CONNECT``, ``UNOPUSH_PREFIX``, ``ZENOH_CONFIG``), then the command line. ``-c/--config``
+(``UNOPUSH_CONNECT``, ``UNOPUSH_PREFIX``, ``ZENOH_CONFIG``), then the command line. The model store
+and the run records go to the user data folder (``$XDG_DATA_HOME/unopush``) unless the file or
+``--store``/``--runs`` say otherwise. ``-c/--config``
 names a Zenoh config file; an older ``--config service.json`` is still read as ``--service-config``."""
 
 from __future__ import annotations
@@ -15,10 +17,12 @@ from dataclasses import fields
 
 from unopush.client.options import Parser, add_log_level, add_zenoh, component_config, prefix_of, zenoh_config
 from unopush.errors import UnoPushError
+from unopush.paths import default_runs_dir, default_store_dir, user_path
 from unopush.service.app import ControlService
 from unopush.service.config import ServiceConfig, load_config
 from unopush.transport.aio import AsyncZenoh
 from unopush.transport.session import ZenohConfig, open_session
+from unopush.typed_config import read_json
 
 log = logging.getLogger("unopush.service")
 
@@ -49,10 +53,18 @@ def overrides(args: argparse.Namespace, environ: Mapping[str, str] | None = None
     if args.lockstep:
         out["loop"] = {"clock": "lockstep"}
     if args.store:
-        out["store_dir"] = args.store
+        out["store_dir"] = str(user_path(args.store))
     if args.runs:
-        out["runs_dir"] = args.runs
+        out["runs_dir"] = str(user_path(args.runs))
     return out
+
+
+def default_dirs(service_config: str | None) -> dict:
+    """The user data folder for the store and the records the config file does not place itself."""
+    in_file = read_json(service_config) if service_config else {}
+    defaults = {"store_dir": default_store_dir, "runs_dir": default_runs_dir}
+    return {name: str(where()) for name, where in defaults.items()
+            if not (isinstance(in_file, dict) and name in in_file)}
 
 
 def zenoh_options(config: ZenohConfig) -> dict:
@@ -93,7 +105,7 @@ def main(argv: list[str]) -> int:
     args = parse_args(argv)
     logging.basicConfig(level=args.log_level, format="%(asctime)s service %(levelname)s %(name)s: %(message)s")
     try:
-        config = load_config(args.service_config, overrides(args))
+        config = load_config(args.service_config, {**default_dirs(args.service_config), **overrides(args)})
         asyncio.run(serve(config))
     except UnoPushError as exc:
         log.error("%s", exc)

@@ -20,11 +20,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from unopush.errors import UnoPushError
+from unopush.paths import default_runs_dir, default_store_dir, user_path
+from unopush.stack.sidecar import find_perception_binary, missing_binary_message
+from unopush.tagmap import default_tag_map_path
 from unopush.transport.session import free_tcp_port
 
-REPO = Path(__file__).resolve().parents[3]
-PERCEPTION_BINARY = REPO / "build" / "perception_cpp" / "uno-perception"
-TAGS_FILE = REPO / "deploy" / "tags.json"
 UNOPUSH = [sys.executable, "-m", "unopush.cli"]
 
 
@@ -34,10 +34,12 @@ class StackConfig:
     prefix: str = "uno/panda"
     lockstep: bool = True
     object: str = "X"                    # built-in name or a spec file
-    perception: bool | None = None       # None: use the sidecar when it is built
+    perception: bool | None = None       # None: in the sim, use the sidecar when it is found; on hardware: required
+    perception_binary: Path | None = None  # None: $UNOPUSH_PERCEPTION_BIN, PATH, a source checkout's build/
+    tags_file: Path | None = None        # the sidecar's tag map; None: the user's map, else the shipped one
     camera: bool = True
-    store_dir: Path = Path("models")
-    runs_dir: Path = Path("runs")
+    store_dir: Path = field(default_factory=default_store_dir)
+    runs_dir: Path = field(default_factory=default_runs_dir)
     extra_sim_args: list[str] = field(default_factory=list)
     franka_host: str | None = None       # set: the Franka bridge instead of the sim, service in wall-clock mode
     franka_config: Path | None = None    # FrankaConfig JSON (docs/franka.md)
@@ -53,8 +55,9 @@ class Child:
         self.ready = threading.Event()
         self.lines: list[str] = []
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        # children run in the caller's working directory: every path they get is absolute anyway
         self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                     start_new_session=True, env=env, cwd=REPO)
+                                     start_new_session=True, env=env)
         threading.Thread(target=self._pump, daemon=True).start()
 
     def _pump(self) -> None:
@@ -99,12 +102,15 @@ class Stack:
         self.echo = echo
         self.endpoint = config.listen or f"tcp/127.0.0.1:{free_tcp_port()}"
         self.children: list[Child] = []
+        self.perception_binary = find_perception_binary(config.perception_binary)
 
     @property
     def uses_perception(self) -> bool:
+        """Whether the sidecar runs. On hardware it is required unless switched off explicitly: poses come
+        only from it, so a missing binary is an error in start(), never a silent run without poses."""
         c = self.config
         if c.perception is None:
-            return PERCEPTION_BINARY.exists() and (c.camera or c.franka_host is not None)
+            return c.franka_host is not None or (self.perception_binary is not None and c.camera)
         return c.perception
 
     def _start(self, name: str, argv: list[str]) -> Child:
@@ -116,6 +122,8 @@ class Stack:
     def start(self) -> Stack:
         c = self.config
         common = ["--connect", self.endpoint, "--prefix", c.prefix]
+        if self.uses_perception and self.perception_binary is None:
+            raise UnoPushError(missing_binary_message())
         try:
             self._start("router", [*UNOPUSH, "router", "--listen", self.endpoint])
             if c.franka_host is not None:
@@ -123,14 +131,14 @@ class Stack:
             else:
                 self._start_sim(common)
             if self.uses_perception:
-                if not PERCEPTION_BINARY.exists():
-                    raise UnoPushError(f"perception sidecar not built: {PERCEPTION_BINARY} (run make cpp)")
-                self._start("perception", [str(PERCEPTION_BINARY), *common, "--tags", str(TAGS_FILE)])
-            serve = [*UNOPUSH, "serve", *common, "--store", str(c.store_dir), "--runs", str(c.runs_dir)]
+                tags = user_path(c.tags_file) if c.tags_file else default_tag_map_path()
+                self._start("perception", [str(self.perception_binary), *common, "--tags", str(tags)])
+            serve = [*UNOPUSH, "serve", *common, "--store", str(user_path(c.store_dir)),
+                     "--runs", str(user_path(c.runs_dir))]
             if c.lockstep and c.franka_host is None:
                 serve.append("--lockstep")
             if c.service_config is not None:
-                serve += ["--service-config", str(c.service_config)]
+                serve += ["--service-config", str(user_path(c.service_config))]
             self._start("service", serve)
         except BaseException:
             self.stop()
@@ -143,12 +151,12 @@ class Stack:
         c = self.config
         argv = [*UNOPUSH, "franka", "--host", str(c.franka_host), *common]
         if c.franka_config is not None:
-            argv += ["--franka-config", str(c.franka_config)]
+            argv += ["--franka-config", str(user_path(c.franka_config))]
         self._start("franka", argv)
 
     def _start_sim(self, common: list[str]) -> None:
         c = self.config
-        obj = ["--object-spec", c.object] if c.object.endswith(".json") else ["--object", c.object]
+        obj = ["--object-spec", str(user_path(c.object))] if c.object.endswith(".json") else ["--object", c.object]
         sim = [*UNOPUSH, "sim", *common, "--lockstep" if c.lockstep else "--realtime", *obj]
         if not self.uses_perception:
             sim.append("--truth-as-pose")

@@ -1,8 +1,9 @@
 """`unopush up`: the whole stack (router, sim endpoint, perception sidecar, service) until Ctrl-C.
 
 `unopush up --franka HOST [--franka-config FILE]`: the Franka bridge instead of the sim, the service in
-wall-clock mode. The real camera endpoint (camera/<cam>/image + camera/<cam>/info, docs/protocol.md)
-is not started here: run it next to the stack."""
+wall-clock mode, poses from the perception sidecar (required there: without it `up` stops with an error).
+The real camera endpoint (camera/<cam>/image + camera/<cam>/info, docs/protocol.md) is not started
+here: run it next to the stack. Relative paths are relative to the current directory."""
 
 from __future__ import annotations
 
@@ -13,9 +14,14 @@ from pathlib import Path
 
 from unopush.client.options import ENV_CONNECT, ENV_PREFIX, Parser, prefix_of
 from unopush.errors import UnoPushError
+from unopush.paths import default_runs_dir, default_store_dir, user_path
 from unopush.protocol import DEFAULT_PREFIX
 from unopush.stack.supervisor import Stack, StackConfig
 from unopush.transport.session import DEFAULT_ENDPOINT
+
+
+def _path(value: str | None) -> Path | None:
+    return user_path(value) if value else None
 
 
 def main(argv: list[str]) -> int:
@@ -31,18 +37,28 @@ def main(argv: list[str]) -> int:
     mode.add_argument("--realtime", dest="lockstep", action="store_false")
     p.add_argument("--object", default="X", help="built-in object name or an object spec JSON file")
     p.add_argument("--truth-as-pose", action="store_true", help="no perception: the sim publishes true poses")
-    p.add_argument("--store", default="models")
-    p.add_argument("--runs", default="runs")
+    p.add_argument("--perception-binary", metavar="PATH", help="the uno-perception sidecar (default: "
+                   "$UNOPUSH_PERCEPTION_BIN, then uno-perception on PATH, then a source checkout's build/)")
+    p.add_argument("--tags", metavar="FILE", help="the sidecar's tag map (default: the one `unopush objects add` "
+                   "writes in the user config folder if it exists, else the shipped map)")
+    p.add_argument("--store", help=f"directory of the model store (default {default_store_dir()})")
+    p.add_argument("--runs", help=f"directory of run records (default {default_runs_dir()})")
     args = p.parse_args(argv)
     listen = args.listen or os.environ.get(ENV_CONNECT) or DEFAULT_ENDPOINT
     config = StackConfig(listen=listen, prefix=prefix_of(args), lockstep=args.lockstep, object=args.object,
-                         perception=False if args.truth_as_pose else None, store_dir=Path(args.store),
-                         runs_dir=Path(args.runs), franka_host=args.franka,
-                         franka_config=Path(args.franka_config) if args.franka_config else None)
+                         perception=False if args.truth_as_pose else None,
+                         perception_binary=_path(args.perception_binary), tags_file=_path(args.tags),
+                         store_dir=_path(args.store) or default_store_dir(),
+                         runs_dir=_path(args.runs) or default_runs_dir(), franka_host=args.franka,
+                         franka_config=_path(args.franka_config))
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    stack = Stack(config)
+    try:
+        stack = Stack(config)
+    except UnoPushError as exc:
+        print(f"unopush up: {exc}", flush=True)
+        return 1
     try:
         stack.start()
         print(f"READY up {stack.endpoint} {config.prefix} (Ctrl-C stops everything)", flush=True)
