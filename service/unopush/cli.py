@@ -93,13 +93,20 @@ def _models() -> Main:
 
 
 def _objects(argv: list[str]) -> int:
-    """``unopush objects random ...``: seeded random object specs (sim/unopush_sim/random_objects.py)."""
+    """``unopush objects random|add ...``: seeded random object specs (sim/unopush_sim/random_objects.py),
+    a new object onboarded (sim/unopush_sim/onboarding.py)."""
     if not argv or argv[0] in ("-h", "--help"):
-        print("usage: unopush objects random --seed S --count K --out DIR\n\n"
-              "  random   write K seeded random object specs (boxes, cylinders, L/T shapes, prisms) into DIR")
+        print("usage: unopush objects random --seed S --count K --out DIR\n"
+              "       unopush objects add SPEC.json [--tags FILE] [--out-tag PNG]\n\n"
+              "  random   write K seeded random object specs (boxes, cylinders, L/T shapes, prisms) into DIR\n"
+              "  add      validate a spec, enter its tag in the user's tag map, write the printable tag")
         return 0 if argv else 2
+    if argv[0] == "add":
+        from unopush_sim.onboarding import main as add_main
+
+        return add_main(argv[1:])
     if argv[0] != "random":
-        print(f"unopush objects: unknown sub-command {argv[0]!r} (have: random)", file=sys.stderr)
+        print(f"unopush objects: unknown sub-command {argv[0]!r} (have: random, add)", file=sys.stderr)
         return 2
     from unopush_sim.random_objects import main
 
@@ -121,7 +128,7 @@ COMMANDS: dict[str, tuple[Callable[[], Main], str]] = {
     "status": (_status, "print the status of the running processes"),
     "cancel": (_cancel, "cancel one goal or all goals"),
     "models": (_models, "list, show or remove stored models"),
-    "objects": (lambda: _objects, "generate object specs (random: seeded boxes, cylinders, L/T, prisms)"),
+    "objects": (lambda: _objects, "object specs: add (onboard one: tag map entry, printable tag), random"),
 }
 
 

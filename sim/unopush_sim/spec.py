@@ -320,17 +320,27 @@ def _tag(t: Any, parts: tuple[PartSpec, ...], height: float) -> TagSpec:
 def _check_tag_on_top(tag: TagSpec, parts: tuple[PartSpec, ...], plane_z: float) -> None:
     """The tag's black square must lie on the top faces of the parts whose top is the tag plane (the
     white border may overhang: the plate carrying it is drawn anyway)."""
-    faces = [part_region(p, "top") for p in parts if abs(p.top_z - plane_z) <= TAG_FACE_TOL_M]
-    faces = [f for f in faces if f is not None]
-    if not faces:
+    if not tag_faces(parts, plane_z):
         raise SpecError(f"no part's top face lies at the tag plane z = {plane_z:.4f} m", "tag.height_m")
-    u = np.linspace(-tag.size_m / 2, tag.size_m / 2, 9)
+    if not square_on_faces(tag, parts, plane_z, tag.size_m):
+        raise SpecError(f"the tag's black square ({tag.size_m} m at {list(tag.offset_xy_m)}) must lie on the "
+                        f"object's top face at z = {plane_z:.4f} m", "tag")
+
+
+def tag_faces(parts: tuple[PartSpec, ...], plane_z: float) -> list:
+    """The top-face regions of the parts whose top is the tag plane (object frame)."""
+    faces = [part_region(p, "top") for p in parts if abs(p.top_z - plane_z) <= TAG_FACE_TOL_M]
+    return [f for f in faces if f is not None]
+
+
+def square_on_faces(tag: TagSpec, parts: tuple[PartSpec, ...], plane_z: float, side_m: float) -> bool:
+    """Whether a square of ``side_m`` centred and turned like the tag lies on the faces at the tag plane
+    (``tag.size_m``: the black square; ``tag.plate_m``: the tag with its white border)."""
+    u = np.linspace(-side_m / 2, side_m / 2, 9)
     gx, gy = np.meshgrid(u, u, indexing="ij")
     c, s = math.cos(tag.yaw_rad), math.sin(tag.yaw_rad)
     square = np.stack([gx.ravel(), gy.ravel()], axis=1) @ np.array([[c, s], [-s, c]]) + np.array(tag.offset_xy_m)
-    if not union_contains(faces, square, tol_m=1e-6).all():
-        raise SpecError(f"the tag's black square ({tag.size_m} m at {list(tag.offset_xy_m)}) must lie on the "
-                        f"object's top face at z = {plane_z:.4f} m", "tag")
+    return bool(union_contains(tag_faces(parts, plane_z), square, tol_m=1e-6).all())
 
 
 def _patch(p: Any, where: str) -> Patch:
