@@ -135,7 +135,7 @@ def onboard(spec_file: Path, tags_file: Path, png_file: Path | None) -> list[str
             f"  stick it on the top face centred at {list(spec.tag.offset_xy_m)} m in the object frame, upright "
             f"as seen from above with its right edge toward the object's +x (turned by {spec.tag.yaw_rad:g} rad)",
             f"next: unopush up --object {spec_file} --tags {tags_file}, then "
-            f"unopush learn --save <model name> (docs/objects.md)"]
+            f"unopush learn --save-as <model name> (docs/objects.md)"]
 
 
 def main(argv: list[str]) -> int:

@@ -37,6 +37,8 @@ def main(argv: list[str]) -> int:
     mode.add_argument("--realtime", dest="lockstep", action="store_false")
     p.add_argument("--object", default="X", help="built-in object name or an object spec JSON file")
     p.add_argument("--truth-as-pose", action="store_true", help="no perception: the sim publishes true poses")
+    p.add_argument("--no-camera", action="store_true", help="the sim renders no frames (no perception then: "
+                   "true poses, fast)")
     p.add_argument("--perception-binary", metavar="PATH", help="the uno-perception sidecar (default: "
                    "$UNOPUSH_PERCEPTION_BIN, then uno-perception on PATH, then a source checkout's build/)")
     p.add_argument("--tags", metavar="FILE", help="the sidecar's tag map (default: the one `unopush objects add` "
@@ -46,7 +48,7 @@ def main(argv: list[str]) -> int:
     args = p.parse_args(argv)
     listen = args.listen or os.environ.get(ENV_CONNECT) or DEFAULT_ENDPOINT
     config = StackConfig(listen=listen, prefix=prefix_of(args), lockstep=args.lockstep, object=args.object,
-                         perception=False if args.truth_as_pose else None,
+                         perception=False if args.truth_as_pose else None, camera=not args.no_camera,
                          perception_binary=_path(args.perception_binary), tags_file=_path(args.tags),
                          store_dir=_path(args.store) or default_store_dir(),
                          runs_dir=_path(args.runs) or default_runs_dir(), franka_host=args.franka,
