@@ -61,7 +61,7 @@ def installed(tmp_path_factory) -> tuple[Path, Path, dict[str, str]]:
     assert "unopush/data/tags.json" in names and "unopush_sim/objects/X.json" in names
     _run([sys.executable, "-m", "venv", str(root / "venv")], cwd=root, env=env)
     bin_dir = root / "venv" / "bin"
-    _run([str(bin_dir / "pip"), "install", "-q", f"{wheel}[sim]"], cwd=root, env=env, timeout_s=480)
+    _run([str(bin_dir / "pip"), "install", "-q", "--no-compile", f"{wheel}[sim]"], cwd=root, env=env, timeout_s=480)
     work = root / "work"
     work.mkdir()
     return bin_dir, work, env
