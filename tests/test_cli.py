@@ -23,10 +23,12 @@ COMMANDS = [
     ["sim"], ["sim", "reset"], ["sim", "truth"], ["franka"], ["router"], ["serve"], ["up"], ["demo"],
     ["track"], ["track", "circle"], ["track", "square"], ["track", "letter"], ["track", "waypoints"],
     ["learn"], ["status"], ["cancel"], ["models"], ["objects"], ["objects", "random"],
+    ["objects", "add"],
 ]
 # commands whose own required arguments are given, so that only the unknown option is wrong
 WITH_REQUIRED = {("sim", "reset"): ["--object", "A"], ("franka",): ["--host", "h"], ("learn",): ["--save-as", "m"],
-                 ("models",): ["list"], ("objects", "random"): ["--out", "o"], ("track", "letter"): ["R"],
+                 ("models",): ["list"], ("objects", "random"): ["--out", "o"],
+                 ("objects", "add"): ["spec.json"], ("track", "letter"): ["R"],
                  ("track", "waypoints"): ["--file", "w.csv"]}
 
 

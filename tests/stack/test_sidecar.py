@@ -63,3 +63,9 @@ def test_hardware_without_a_sidecar_is_an_error_not_a_run_without_poses(no_sidec
 
 def test_the_sim_runs_without_a_sidecar_when_none_is_found(no_sidecar):
     assert not Stack(StackConfig(), echo=False).uses_perception
+
+
+def test_sim_only_pose_options_are_refused_on_hardware(capsys):
+    with pytest.raises(SystemExit) as exc:
+        up_main(["--franka", "192.0.2.1", "--truth-as-pose"])
+    assert exc.value.code == 2 and "poses come from perception" in capsys.readouterr().err

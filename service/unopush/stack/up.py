@@ -46,6 +46,8 @@ def main(argv: list[str]) -> int:
     p.add_argument("--store", help=f"directory of the model store (default {default_store_dir()})")
     p.add_argument("--runs", help=f"directory of run records (default {default_runs_dir()})")
     args = p.parse_args(argv)
+    if args.franka and (args.truth_as_pose or args.no_camera):
+        p.error("--truth-as-pose and --no-camera are sim options: with --franka poses come from perception")
     listen = args.listen or os.environ.get(ENV_CONNECT) or DEFAULT_ENDPOINT
     config = StackConfig(listen=listen, prefix=prefix_of(args), lockstep=args.lockstep, object=args.object,
                          perception=False if args.truth_as_pose else None, camera=not args.no_camera,
