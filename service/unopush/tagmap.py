@@ -50,7 +50,8 @@ def read_tag_map(path: Path) -> dict[str, Any]:
 
 
 def upsert_tag(doc: dict[str, Any], entry: dict[str, Any]) -> tuple[dict[str, Any], str]:
-    """``doc`` with ``entry`` added or replacing the entry of the same object; refused (ConfigError)
+    """``doc`` with ``entry`` added or replacing the entries of the same object (a spec places one tag);
+    refused (ConfigError)
     when another object already carries the tag id (the sidecar could not tell the two apart).
     Returns the new map and "added" or "updated"."""
     others = [t for t in doc["tags"] if t.get("object") != entry["object"]]

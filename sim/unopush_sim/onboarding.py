@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from unopush.errors import UnoPushError
+from unopush.errors import SpecError, UnoPushError
 from unopush.paths import user_path
 from unopush.service.model_store import atomic_write_bytes
 from unopush.tagmap import read_tag_map, shipped_tag_map_path, upsert_tag, user_tag_map_path, write_tag_map
@@ -28,10 +28,6 @@ TARGET_DPI = 600          # print resolution the tag is rendered for (the exact 
 MARGIN_CELLS = 1          # white margin outside the plate, where the grey cut line is drawn
 CUT_LINE_GREY = 160
 INCH_M = 0.0254
-
-
-class TagDoesNotFit(UnoPushError):
-    """The tag with its white border overhangs the face it is placed on."""
 
 
 @dataclass(frozen=True)
@@ -64,10 +60,10 @@ def check_plate_fits(spec: ObjectSpec) -> None:
     there (the detector needs the quiet zone, and an overhanging label bends)."""
     tag = spec.tag
     if not square_on_faces(tag, spec.parts, spec.tag_height_m, tag.plate_m):
-        raise TagDoesNotFit(f"tag {tag.id} of {spec.name!r}: {tag.size_m * 1000:.1f} mm with its white border is "
-                            f"{tag.plate_m * 1000:.1f} mm, which does not fit on the face at "
-                            f"z = {spec.tag_height_m:.4f} m around {list(tag.offset_xy_m)}: use a smaller "
-                            f"tag.size_m or move tag.offset_xy_m")
+        raise SpecError(f"the {tag.size_m * 1000:.1f} mm tag {tag.id} with its white border is "
+                        f"{tag.plate_m * 1000:.1f} mm, which does not fit on the top face at "
+                        f"z = {spec.tag_height_m:.4f} m around {list(tag.offset_xy_m)}: use a smaller "
+                        "tag.size_m or move tag.offset_xy_m", "tag")
 
 
 def apriltag_pixels(tag_id: int, cell_px: int) -> np.ndarray:

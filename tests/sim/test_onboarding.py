@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 import pytest
 from unopush.cli import main as cli_main
-from unopush.errors import ConfigError
+from unopush.errors import ConfigError, SpecError
 from unopush.tagmap import read_tag_map, shipped_tag_map_path
 from unopush_sim import onboarding
 from unopush_sim import spec as specs
@@ -86,8 +86,9 @@ def test_a_tag_whose_white_border_overhangs_its_face_is_refused(tmp_path, capsys
     spec = _write_spec(tmp_path, tag={"id": 17, "size_m": 0.08})
     specs.load_spec_file(spec)
     tags = tmp_path / "tags.json"
-    with pytest.raises(onboarding.TagDoesNotFit, match="100.0 mm"):
+    with pytest.raises(SpecError, match="100.0 mm") as exc:
         onboarding.onboard(spec, tags, tmp_path / "t.png")
+    assert exc.value.field == "tag"
     assert not tags.exists() and not (tmp_path / "t.png").exists()
     assert cli_main(["objects", "add", str(spec), "--tags", str(tags)]) == 1
     assert "does not fit" in capsys.readouterr().err
