@@ -13,6 +13,19 @@ from collections.abc import Callable
 
 Main = Callable[[list[str]], int]
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
+EXIT_MISSING_EXTRA = 2
+# optional dependencies a command may import when it runs: top-level module -> (what it is, the extra)
+EXTRAS = {"pybullet": ("PyBullet", "sim"), "pybullet_data": ("PyBullet", "sim"), "franky": ("franky", "franka"),
+          "pyrealsense2": ("pyrealsense2", "realsense")}
+
+
+def missing_extra(exc: ModuleNotFoundError) -> str | None:
+    """The install hint when ``exc`` is a missing optional dependency, else None."""
+    top = (exc.name or "").split(".")[0]
+    if top not in EXTRAS:
+        return None
+    what, extra = EXTRAS[top]
+    return f"{what} is not installed: pip install 'unopush[{extra}]'"
 
 
 def _bench() -> Main:
@@ -91,13 +104,20 @@ def _models() -> Main:
 
 
 def _objects(argv: list[str]) -> int:
-    """``unopush objects random ...``: seeded random object specs (sim/unopush_sim/random_objects.py)."""
+    """``unopush objects random|add ...``: seeded random object specs (sim/unopush_sim/random_objects.py),
+    a new object onboarded (sim/unopush_sim/onboarding.py)."""
     if not argv or argv[0] in ("-h", "--help"):
-        print("usage: unopush objects random --seed S --count K --out DIR\n\n"
-              "  random   write K seeded random object specs (boxes, cylinders, L/T shapes, prisms) into DIR")
+        print("usage: unopush objects random --seed S --count K --out DIR\n"
+              "       unopush objects add SPEC.json [--tags FILE] [--out-tag PNG]\n\n"
+              "  random   write K seeded random object specs (boxes, cylinders, L/T shapes, prisms) into DIR\n"
+              "  add      validate a spec, enter its tag in the user's tag map, write the printable tag")
         return 0 if argv else 2
+    if argv[0] == "add":
+        from unopush_sim.onboarding import main as add_main
+
+        return add_main(argv[1:])
     if argv[0] != "random":
-        print(f"unopush objects: unknown sub-command {argv[0]!r} (have: random)", file=sys.stderr)
+        print(f"unopush objects: unknown sub-command {argv[0]!r} (have: random, add)", file=sys.stderr)
         return 2
     from unopush_sim.random_objects import main
 
@@ -121,7 +141,7 @@ COMMANDS: dict[str, tuple[Callable[[], Main], str]] = {
     "status": (_status, "print the status of the running processes"),
     "cancel": (_cancel, "cancel one goal or all goals"),
     "models": (_models, "list, show or remove stored models"),
-    "objects": (lambda: _objects, "generate object specs (random: seeded boxes, cylinders, L/T, prisms)"),
+    "objects": (lambda: _objects, "object specs: add (onboard one: tag map entry, printable tag), random"),
 }
 
 
@@ -157,6 +177,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         command_main = COMMANDS[name][0]()
         return int(command_main(rest) or 0)
+    except ModuleNotFoundError as exc:
+        hint = missing_extra(exc)
+        if hint is None:
+            raise
+        print(f"unopush {name}: {hint}", file=sys.stderr)
+        return EXIT_MISSING_EXTRA
     except KeyboardInterrupt:  # commands that run something cancel it themselves; none prints a traceback
         print(f"unopush {name}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

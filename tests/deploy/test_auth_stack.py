@@ -11,8 +11,8 @@ import time
 from dataclasses import replace
 
 import pytest
+from unopush.bench.perception import BINARY as PERCEPTION_BINARY
 from unopush.errors import TransportError
-from unopush.stack.supervisor import PERCEPTION_BINARY
 from unopush.transport.session import ZenohConfig, open_session
 from unopush_sim.spec import builtin_spec_data
 

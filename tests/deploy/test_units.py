@@ -11,8 +11,8 @@ import subprocess
 
 import pytest
 from unopush import cli
+from unopush.bench.perception import BINARY as PERCEPTION_BINARY
 from unopush.client.options import zenoh_config
-from unopush.stack.supervisor import PERCEPTION_BINARY
 from unopush.transport.session import router_config, with_environment_credentials
 
 from tests.support.deploy import (

@@ -8,10 +8,12 @@ import os
 import subprocess
 
 import pytest
-from unopush.stack.supervisor import PERCEPTION_BINARY, TAGS_FILE
+from unopush.bench.perception import BINARY as PERCEPTION_BINARY
+from unopush.tagmap import shipped_tag_map_path
 
 from tests.support.deploy import DEPLOY
 
+TAGS_FILE = shipped_tag_map_path()
 pytestmark = pytest.mark.skipif(not PERCEPTION_BINARY.exists(), reason="uno-perception not built (make cpp)")
 CLIENT_FILE = str(DEPLOY / "zenoh-client.json5")
 

@@ -10,7 +10,8 @@ import uuid
 from pathlib import Path
 
 from unopush.protocol import GoalResult, Keys, decode
-from unopush.stack.supervisor import PERCEPTION_BINARY, TAGS_FILE
+from unopush.stack.sidecar import find_perception_binary
+from unopush.tagmap import shipped_tag_map_path
 from unopush.transport.aio import get_blocking
 from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
 
@@ -67,8 +68,8 @@ class ServiceStack:
         self.session = open_session(self.client_config())
         self.start_sim()
         if self.perception:
-            self.sidecar = ManagedProcess([str(PERCEPTION_BINARY), *self.common, "--tags", str(TAGS_FILE)],
-                                          name="uno-perception", ready_timeout_s=30,
+            sidecar = [str(find_perception_binary()), *self.common, "--tags", str(shipped_tag_map_path())]
+            self.sidecar = ManagedProcess(sidecar, name="uno-perception", ready_timeout_s=30,
                                           env=self.process_env.get("perception")).start()
         self.start_service()
         self.wait_ready()
