@@ -187,7 +187,7 @@ class SimEndpoint:
             query.reply(query.key_expr, info.to_bytes())
 
     def _on_status_query(self, query: zenoh.Query) -> None:
-        query.reply(query.key_expr, self._status_bytes or self._status().to_bytes())
+        query.reply(self.keys.status("endpoint"), self._status_bytes or self._status().to_bytes())
 
     def _on_ack(self, sample: zenoh.Sample) -> None:
         try:

@@ -7,12 +7,14 @@ succeed on poses from perception."""
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import replace
 
 import pytest
 from unopush.errors import TransportError
 from unopush.stack.supervisor import PERCEPTION_BINARY
+from unopush.transport.aio import get_blocking
 from unopush.transport.session import ZenohConfig, open_session
 from unopush_sim.spec import builtin_spec_data
 
@@ -67,6 +69,9 @@ def test_a_goal_completes_on_the_stack_with_authentication_on(tmp_path):
             open_session(replace(stack.client_config(), password="wrong"))
         status = stack.status("perception")
         assert status and status["state"] == "running", status  # the sidecar logged in and sees frames
+        # the operator's `unopush status` query (status/*) is answered by each component on its own key
+        answered = {json.loads(raw)["component"] for raw in get_blocking(stack.session, stack.keys.status_all)}
+        assert answered == {"endpoint", "perception", "service"}, answered
         g = goal(reference={"kind": "waypoints", "points": [[0.0, 0.0], [LINE_M, 0.0]]}, anchor="object",
                  models={"source": "analytic", "spec": builtin_spec_data(stack.object_name)})
         reply = stack.send(g)

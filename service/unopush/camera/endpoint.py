@@ -111,7 +111,7 @@ class CameraEndpoint:
 
     def _on_status_query(self, query: zenoh.Query) -> None:
         # fresh, not the last heartbeat's: the counters only grow and are copied whole
-        query.reply(query.key_expr, self.status().to_bytes(), encoding=JSON_ENCODING)
+        query.reply(self.keys.status(COMPONENT), self.status().to_bytes(), encoding=JSON_ENCODING)
 
     # -- the capture thread -----------------------------------------------------------------------
 

@@ -152,7 +152,7 @@ class FrankaBridge:
         query.reply(query.key_expr, self.guard.check(_payload(query), on_accept=self._cmds.put).to_bytes())
 
     def _on_status_query(self, query: zenoh.Query) -> None:
-        query.reply(query.key_expr, self._status_bytes or self._status().to_bytes())
+        query.reply(self.keys.status("endpoint"), self._status_bytes or self._status().to_bytes())
 
     # -- franky boundary (robot thread only) ----------------------------------------------------------
 
