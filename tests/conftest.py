@@ -6,8 +6,14 @@ from __future__ import annotations
 import uuid
 
 import pytest
+from hypothesis import settings
 from unopush.protocol import Keys
 from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
+
+# property tests run without a per-example deadline (the machine is shared: a slow example is not a
+# failure) and derandomised, so a CI run tests the same cases as the run before it
+settings.register_profile("unopush", deadline=None, derandomize=True)
+settings.load_profile("unopush")
 
 
 @pytest.fixture
