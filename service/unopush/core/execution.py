@@ -14,6 +14,14 @@ Phases of one control:
 Smoothened execution (Alg. 5): if ``smoothed_start`` gives P' and P' is within ``max_hop_m`` of the
 pusher, skip the reposition and push from P' along the new direction (then as above).
 
+Hull hop (deviation, docs/algorithm.md): the pusher positions seen while pushing, in the body frame,
+outline the object (``unopush.core.contact_hull``). Once their hull covers the sectors involved, a
+control starts ``standoff_m`` before the point where its push line enters the hull, reached in the
+``hop`` phase at travel speed on a short route around the hull grown by ``hull_margin_m`` (or
+straight when that does not enter the hull): no reposition on the clearance circle, no long slow
+approach, and no hop that cuts through the object. A reposition that still happens starts its
+approach at that point too.
+
 Each tick returns a table-frame path for the pusher: the route trimmed to about one tick of
 travel plus ``lead_m``, so the pusher does not stop between ticks when the next path is late.
 """
@@ -26,6 +34,7 @@ from functools import cached_property
 
 import numpy as np
 
+from unopush.core.contact_hull import ContactHull, line_entries
 from unopush.core.controls import (
     VIRTUAL_RADIUS_M,
     body_to_table_dir,
@@ -68,6 +77,19 @@ class ExecutionConfig:
     workspace: Workspace | None = None  # where the pusher can go (the endpoint's); None: unbounded
     workspace_margin_m: float = EXECUTION_MARGIN_M  # keep pusher targets this far inside the workspace
     max_reposition_ticks: int = 200  # a reposition that never arrives ends the control as a miss
+    # hull hop (deviation): start pushes standoff_m before the contact hull, reached around the hull
+    # grown by hull_margin_m; the hull must cover every hull_bin_rad sector involved, with at least
+    # hull_min_points points; a hop during which the object moves more than hull_touch_m (a part the
+    # hull missed) adds that contact and re-plans, hull_touches times, then falls back to a reposition
+    hull_hop: bool = True
+    standoff_m: float = 0.004
+    hull_margin_m: float = 0.005
+    hull_bin_rad: float = 0.2
+    hull_min_points: int = 8
+    hull_touch_m: float = 0.001
+    hull_touches: int = 2
+    # approach at travel speed until standoff_m outside the largest contact radius seen (deviation)
+    fast_approach: bool = True
 
     @cached_property
     def allowed_workspace(self) -> Workspace | None:
@@ -85,7 +107,8 @@ class PushOutcome:
     pose_after: np.ndarray
     motion: np.ndarray
     touched: bool
-    smoothed: bool = False
+    smoothed: bool = False  # started without a reposition (Alg. 5 or a hull hop)
+    hopped: bool = False    # started by a hull hop
 
 
 @dataclass
@@ -140,6 +163,9 @@ class PushExecutor:
         self.phase = "done"
         self.u: np.ndarray | None = None
         self.contact_radius_max = 0.0  # largest pusher-centre distance at motion onset seen (m)
+        c = self.cfg
+        self.hull = ContactHull(c.hull_bin_rad, c.hull_min_points)  # body-frame pusher positions in contact
+        self.hopped = False
 
     def clear_radius(self) -> float:
         """Radius (m) of the circle the pusher travels on when repositioning: the virtual circle R,
@@ -165,6 +191,65 @@ class PushExecutor:
             return P
         return P + d * (-b - math.sqrt(disc))
 
+    def _hop_goal(self) -> np.ndarray:
+        """Body-frame start of a hull hop's approach: ``standoff_m`` before the push line of ``self.u``
+        enters the hull's outline if the hull covers that entry, else the normal line start on the
+        clearance circle (``_line_start``)."""
+        c = self.cfg
+        d = push_direction(self.u)
+        entry = self.hull.entry(start_point(self.u, c.virtual_radius_m), d)
+        if entry is None or not self.hull.covered(math.atan2(entry[1], entry[0]), 0.0):
+            self.hop_contact_s = None
+            return self._line_start()
+        self.hop_contact_s = c.standoff_m
+        return entry - d * c.standoff_m
+
+    def _hop_route(self, pose: np.ndarray, pusher: np.ndarray, goal_body: np.ndarray) -> list[np.ndarray] | None:
+        """Body-frame route from the pusher to ``goal_body``: straight when the segment stays outside
+        the hull over covered sectors, else round the hull (``ContactHull.route``, the clearance circle
+        over sectors the hull does not cover); None when a point lies outside the workspace."""
+        c = self.cfg
+        a = table_to_body_point(pose, pusher)
+        dphi = float(wrap_angle(math.atan2(goal_body[1], goal_body[0]) - math.atan2(a[1], a[0])))
+        if self.hull.clear_segment(a, goal_body) and self.hull.covered(math.atan2(a[1], a[0]), dphi):
+            body = [np.asarray(goal_body, float)]
+        else:
+            body = self.hull.route(a, goal_body, c.hull_margin_m, c.arc_step_rad)
+        return body if all(_inside(c, body_to_table_point(pose, q)) for q in body) else None
+
+    def _can_hop(self) -> bool:
+        """Hull hops need the option, a usable hull and a contact radius (none after a reset of the
+        contacts: the first control then goes round the virtual circle)."""
+        if not (self.cfg.hull_hop and self.contact_radius_max > 0.0 and self.hull.usable()):
+            return False
+        self.hull.cap_m = self.clear_radius()  # the outline reaches at most the clearance circle
+        return True
+
+    def reachable(self, U: np.ndarray, pose) -> np.ndarray:
+        """``(n,)`` False for controls ``U (n, 2)`` whose push needs the pusher outside the workspace at
+        ``pose``: where their push line is expected to meet the object (the contact hull's entry, else
+        the largest contact radius seen, else P) or ``standoff_m`` before that lies outside it. All True
+        without a workspace. The MPC penalises the others (``MPCConfig.unreachable_cost_m``)."""
+        c = self.cfg
+        U = np.asarray(U, dtype=float).reshape(-1, 2)
+        if c.allowed_workspace is None:
+            return np.ones(len(U), bool)
+        R = c.virtual_radius_m
+        P, d = start_point(U, R), push_direction(U)
+        if self._can_hop():
+            s, hit = line_entries(self.hull.outline, P, d)
+        else:  # |P + s d| = r_contact, first crossing (P itself when nothing was touched)
+            r = self.contact_radius_max if self.contact_radius_max > 0 else R
+            b = (P * d).sum(1)
+            disc = b * b - (R * R - r * r)
+            hit = disc >= 0
+            s = np.where(hit, -b - np.sqrt(np.maximum(disc, 0.0)), 0.0)
+        s = np.where(hit, s, 0.0)
+        contact, start = P + d * s[:, None], P + d * np.maximum(s - c.standoff_m, 0.0)[:, None]
+        pts = body_to_table_point(np.asarray(pose, float), np.concatenate([contact, start]))
+        inside = c.allowed_workspace.contains_points(pts)
+        return inside[:len(U)] & inside[len(U):]
+
     @property
     def busy(self) -> bool:
         return self.phase != "done"
@@ -177,7 +262,13 @@ class PushExecutor:
         pusher = np.asarray(pusher_xy, dtype=float)
         self.pose_before = pose.copy()
         self.last_unmoved_s = 0.0
-        self.smoothed = False
+        self.smoothed = self.hopped = False
+        goal = self._hop_goal() if self._can_hop() else None
+        route = None if goal is None else self._hop_route(pose, pusher, goal)
+        if route is not None:
+            self.hop_goal, self.hop_route, self.hop_ticks, self.hop_touches = goal, route, 0, 0
+            self.phase, self.smoothed, self.hopped = "hop", True, True
+            return True
         r = float(np.hypot(*(pusher - pose[:2])))
         p_body = smoothed_start(u_prev, self.u, r, c.virtual_radius_m, c.sigma) if u_prev is not None else None
         if p_body is not None:
@@ -190,12 +281,73 @@ class PushExecutor:
         self.reposition_ticks = 0
         return False
 
-    def _begin_line(self, pose: np.ndarray, line_start: np.ndarray) -> None:
+    def _begin_line(self, pose: np.ndarray, line_start: np.ndarray, contact_s: float | None = None) -> None:
+        """Start the approach along the push line from ``line_start`` (table frame); ``contact_s`` (m)
+        where along it the object is expected (a hull hop's standoff), None if unknown."""
         self.line_start = np.asarray(line_start, dtype=float)
         self.line_dir = body_to_table_dir(pose, push_direction(self.u))
         self.pose_before = pose.copy()
         self.last_unmoved_s = 0.0
+        self.contact_s = contact_s
         self.phase = "approach"
+        self.fast_s = self._fast_approach_s(pose)
+
+    def _push_from(self) -> float:
+        """Where (m along the line) the push distance d is counted from: the last position seen without
+        motion (the onset is seen a tick late); after a hull hop the expected contact if that lies
+        between it and the position where motion was seen (d is then about the object's motion)."""
+        if self.contact_s is None:
+            return self.last_unmoved_s
+        return min(max(self.contact_s, self.last_unmoved_s), self.onset_s)
+
+    def _fast_approach_s(self, pose: np.ndarray) -> float:
+        """How far (m) the approach may go at travel speed: to ``standoff_m`` outside the largest contact
+        radius seen (no part of the object touched so far lies beyond it), 0 without contacts or with
+        ``fast_approach`` off."""
+        c = self.cfg
+        r = self.contact_radius_max + c.standoff_m
+        if not c.fast_approach or self.contact_radius_max <= 0.0:
+            return 0.0
+        p = table_to_body_point(pose, self.line_start)
+        d = push_direction(self.u)
+        b, q = float(p @ d), float(p @ p) - r * r
+        if q <= 0.0 or b * b - q < 0.0:  # already inside that circle, or the line passes outside it
+            return 0.0
+        return max(-b - math.sqrt(b * b - q), 0.0)
+
+    def _hop_tick(self, pose: np.ndarray, pusher: np.ndarray) -> ExecStep | None:
+        """One tick of the hull hop along the route planned at its start (the object stands still):
+        None once the pusher is at the line start (the approach begins in this tick) or the hop gave
+        way to a reposition."""
+        c = self.cfg
+        self.hop_ticks += 1
+        if self.hop_ticks > c.max_reposition_ticks:
+            return self._finish(pose, pusher, touched=False)
+        if self._moved_by(pose, c.hull_touch_m, 10 * c.onset_rotation_rad):
+            # the route touched a part of the object the hull missed: learn it, re-plan from here
+            self.hull.add(table_to_body_point(pose, pusher))
+            self.hop_touches += 1
+            self.pose_before = pose.copy()
+            self.hop_goal = self._hop_goal()
+            route = self._hop_route(pose, pusher, self.hop_goal)
+            if route is None or self.hop_touches > c.hull_touches:
+                self.phase, self.reposition_ticks, self.smoothed, self.hopped = "reposition", 0, False, False
+                return None
+            self.hop_route = route
+        route = [body_to_table_point(pose, q) for q in self.hop_route]
+        # drop the points reached or passed (the pusher nearer the next point than this one is)
+        while len(route) > 1 and (np.hypot(*(route[0] - pusher)) <= c.arrive_tol_m
+                                  or np.hypot(*(route[1] - pusher)) <= np.hypot(*(route[1] - route[0]))):
+            route.pop(0)
+            self.hop_route.pop(0)
+        if np.hypot(*(route[-1] - pusher)) <= c.arrive_tol_m:
+            self._begin_line(pose, route[-1], self.hop_contact_s)
+            return None
+        return ExecStep(_trim(pusher, route, c.travel_speed_mps * c.tick_s + c.lead_m), c.travel_speed_mps, "hop")
+
+    def _moved_by(self, pose: np.ndarray, translation_m: float, rotation_rad: float) -> bool:
+        d = np.hypot(*(pose[:2] - self.pose_before[:2]))
+        return bool(d > translation_m or abs(wrap_angle(pose[2] - self.pose_before[2])) > rotation_rad)
 
     def _moved(self, pose: np.ndarray) -> bool:
         c = self.cfg
@@ -205,7 +357,7 @@ class PushExecutor:
     def _finish(self, pose, pusher, touched: bool) -> ExecStep:
         self.phase = "done"
         out = PushOutcome(self.u.copy(), self.pose_before.copy(), pose.copy(),
-                          relative_xyt(self.pose_before, pose), touched, self.smoothed)
+                          relative_xyt(self.pose_before, pose), touched, self.smoothed, self.hopped)
         return ExecStep(pusher[None].copy(), 0.0, "done", out)
 
     def _reposition_route(self, pose: np.ndarray, pusher: np.ndarray, goal_body: np.ndarray) -> list[np.ndarray]:
@@ -261,6 +413,10 @@ class PushExecutor:
         pusher = np.asarray(pusher_xy, dtype=float)
         if self.phase == "done":
             return ExecStep(pusher[None].copy(), 0.0, "done", None)
+        if self.phase == "hop":
+            step = self._hop_tick(pose, pusher)
+            if step is not None:
+                return step
         if self.phase == "reposition":
             goal = self._line_start()
             P = _enter_workspace(c, body_to_table_point(pose, goal), body_to_table_dir(pose, push_direction(self.u)),
@@ -279,19 +435,25 @@ class PushExecutor:
         s = float(np.dot(pusher - self.line_start, self.line_dir))
         if self.phase == "approach" and self._moved(pose):
             self.phase = "push"
+            self.onset_s = s
             self.contact_radius_max = max(self.contact_radius_max, float(np.hypot(*(pusher - pose[:2]))))
+        if self.phase == "push":  # in contact: the pusher centre lies on the grown outline
+            self.hull.add(table_to_body_point(pose, pusher))
+        speed = c.speed_mps
         if self.phase == "approach":
             self.last_unmoved_s = max(s, self.last_unmoved_s)
             if s >= c.max_approach_m - c.done_tol_m:
                 return self._finish(pose, pusher, touched=False)
             end_s = c.max_approach_m
+            if s < self.fast_s - c.done_tol_m:  # still clear of every contact seen: travel speed
+                end_s, speed = self.fast_s, c.travel_speed_mps
         else:
-            end_s = self.last_unmoved_s + c.push_distance_m
+            end_s = self._push_from() + c.push_distance_m
             if s >= end_s - c.done_tol_m:
                 return self._finish(pose, pusher, touched=True)
             end_s += c.lead_m
         on_line = self.line_start + self.line_dir * max(s, 0.0)
         route = [] if np.hypot(*(on_line - pusher)) < 1e-4 else [on_line]
         route.append(self.line_start + self.line_dir * end_s)
-        path = _trim(pusher, route, c.speed_mps * c.tick_s + c.lead_m)
-        return ExecStep(path, c.speed_mps, self.phase)
+        path = _trim(pusher, route, speed * c.tick_s + c.lead_m)
+        return ExecStep(path, speed, self.phase)

@@ -136,6 +136,7 @@ class GPBank:
         w[:, 0, N] = self.y_mean
         self._w = w
         self._C, self._N, self._d = C, N, d
+        self._chol_inv = None  # L^-1 per column, made on the first latent_std call after a (re)fit
 
     def kernel_arrays(self, in_scale=None, out_scale=None) -> tuple[np.ndarray, np.ndarray]:
         """``(WT (C*(N+1), 2d+1), w (C, 1, N+1))`` of ``predict_columns`` with an input scaling
@@ -176,6 +177,24 @@ class GPBank:
             var = self.amplitude[j] + self.noise[j] - (v * v).sum(0)
             out[:, j] = np.sqrt(np.maximum(var, 0.0)) * self.y_std[j]
         return out
+
+    def latent_std(self, Xa: np.ndarray, columns: int | None = None) -> np.ndarray:
+        """Posterior standard deviations ``(c, n)`` of the first ``columns`` latent functions (all by
+        default; no noise term) in output units, from augmented inputs ``Xa (n, 2d+1)`` (``augment``),
+        float64 throughout: the kernel values of ``predict_columns`` without their means' row, then
+        ``v = L^-1 k`` with L^-1 cached per (re)fit (better conditioned than K^-1: its condition number
+        is the square root of K's)."""
+        N = self._N
+        c = self._C if columns is None else int(columns)
+        if self._chol_inv is None:
+            eye = np.eye(N)
+            self._chol_inv = np.stack([solve_triangular(self.chol[j], eye, lower=True) for j in range(self._C)])
+        XaT = np.ascontiguousarray(Xa.T)
+        k = np.exp(self._WT[:c * (N + 1)] @ XaT).reshape(c, N + 1, -1)[:, :N]  # kernel / amplitude
+        v = np.matmul(self._chol_inv[:c], k)
+        amp = self.amplitude[:c, None]
+        var = amp - amp * amp * np.einsum("cnq,cnq->cq", v, v)
+        return np.sqrt(np.maximum(var, 0.0)) * self.y_std[:c, None]
 
     def hypers_dict(self) -> list[dict]:
         return [{"amplitude": float(self.amplitude[j]), "length_scales": self.length_scales[j].tolist(),
@@ -389,6 +408,16 @@ class PushModels:
         self._check()
         XaT = self._control_rows(np.asarray(U, dtype=float))
         return predict_columns(*self._kernels.forward, XaT)[:, 0].T.copy()
+
+    def forward_translation_std(self, U) -> np.ndarray:
+        """Gamma's epistemic uncertainty at controls ``U (n, 2)`` (rad): ``sqrt(std_x^2 + std_y^2)`` (m)
+        of the latent translation columns (no noise term; float64). Small near the data, up to the
+        prior's (the data's spread) far from it; the MPC's ``risk_weight`` uses it."""
+        self._check()
+        U = np.asarray(U, dtype=float)
+        features = self._fwd.augment(self.control_features(U))
+        std = self._fwd.latent_std(features, columns=2) / self.config.translation_scale
+        return np.hypot(std[0], std[1])
 
     def inverse(self, G) -> np.ndarray:
         """Gamma^-1: body-frame motions ``(n, 3)`` -> controls ``(n, 2)``; alpha via atan2, beta clipped."""

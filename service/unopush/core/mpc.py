@@ -44,6 +44,19 @@ class MPCConfig:
     target_heading: feed the reference's heading change into the desired motion (paper) or 0.
     kernel_precision: "float32" (rollout state and GP arrays in float32, used only if the models pass
     ``PushModels.rollout_kernels``' check against float64, else float64) or "float64".
+    change_cost_m: cost (m per rad of ``||u_prev - u||``) of a first control's change from u_prev:
+    every change is a hop of the pusher around the object (time) and a jitter of the push direction.
+    risk_weight: risk-aware cost, ``risk_weight * L * std`` with std Gamma's epistemic translation
+    std (m) at the first control (``PushModels.forward_translation_std``, float64; models without it
+    add nothing): a first control far from the data is penalised like an offset of its std kept
+    over the horizon. 0 disables.
+    unreachable_cost_m: cost (m) added to rollouts whose first control the executor cannot push from
+    inside the workspace (``plan``'s ``reachable``, ``PushExecutor.reachable``): such a control
+    ends in a reposition beside the workspace edge that drags the object. 0 disables.
+    data_candidates: the last rollouts' first controls are replaced by the controls of the models'
+    most recent data set samples (up to this many; the rollouts 0 and 1 stay): candidates whose motion
+    Gamma knows, for objects whose Gamma^-1 averages unlike pushes (a box moves along a face normal,
+    so a diagonal desired motion has no good inverse). 0 disables.
     See docs/algorithm.md for the measured effect of every deviation.
     """
 
@@ -66,6 +79,10 @@ class MPCConfig:
     later_perturb_scale: float = 0.0
     target_heading: bool = False
     kernel_precision: str = "float32"
+    change_cost_m: float = 0.0
+    risk_weight: float = 0.0
+    data_candidates: int = 0
+    unreachable_cost_m: float = 0.0
 
 
 @dataclass

@@ -78,21 +78,29 @@ class SamplingPlanner:
         if later != 1.0 and self.perturbed_steps > 1:
             xi[1:] *= later
 
-    def first_controls(self, a: np.ndarray, b: np.ndarray, u_prev: np.ndarray | None) -> np.ndarray:
+    def first_controls(self, a: np.ndarray, b: np.ndarray, u_prev: np.ndarray | None,
+                       data: np.ndarray | None = None) -> np.ndarray:
         """Step 0's controls ``(Q, 2)`` from Gamma^-1's ``(a, b)``: perturbed ones limited to
-        ``max_change`` from ``u_prev``, rollout 1 set to ``u_prev`` with ``include_previous``."""
+        ``max_change`` from ``u_prev``, rollout 1 set to ``u_prev`` with ``include_previous``, the last
+        ``data_candidates`` rollouts set to the last controls of ``data`` (n, 2), if given."""
         cfg = self.cfg
         U = np.stack([a, b], 1)
         if u_prev is not None and cfg.max_change > 0:
             limit_change(U[1:] if cfg.include_greedy else U, u_prev, cfg.max_change)
         if cfg.include_previous and u_prev is not None and self.samples > 1:
             U[1] = u_prev
+        if data is not None:
+            n = min(int(cfg.data_candidates), len(data), self.samples - 2)
+            if n > 0:
+                U[self.samples - n:] = data[-n:]
         return U
 
-    def score(self, batch: RolloutBatch, j0: int, u0: np.ndarray, u_prev: np.ndarray | None) -> np.ndarray:
+    def score(self, batch: RolloutBatch, j0: int, u0: np.ndarray, u_prev: np.ndarray | None,
+              risk: np.ndarray | None = None) -> np.ndarray:
         """Rollout costs ``(Q,)`` (m, float64): sum_k min_j Delta(Y_j, X_k), k = 1..L, plus the
-        progress shortfall (``cost="progress"``) and the switch cost of first controls ``u0 (Q, 2)``
-        failing the smoothening test against ``u_prev``. Takes the square roots of ``batch.dmin``
+        progress shortfall (``cost="progress"``), the switch cost of first controls ``u0 (Q, 2)``
+        failing the smoothening test against ``u_prev``, the change cost and the risk term (``risk``:
+        Gamma's translation std (m) at ``u0``, or None). Takes the square roots of ``batch.dmin``
         in place when the windows were searched squared."""
         cfg, s = self.cfg, self.reference.arc_length
         if not batch.aw:
@@ -106,15 +114,21 @@ class SamplingPlanner:
             raise ValueError(f"unknown MPC cost {cfg.cost!r}")
         if u_prev is not None and cfg.switch_cost_m:
             cost += cfg.switch_cost_m * (control_distance(u0, u_prev) >= self.smoothing_sigma)
+        if u_prev is not None and cfg.change_cost_m:
+            cost += cfg.change_cost_m * control_distance(u0, u_prev)
+        if risk is not None:
+            cost += cfg.risk_weight * self.horizon * risk
         return cost
 
     # -- one call ------------------------------------------------------------------------------
-    def plan(self, pose_xyt, progress_index: int, model, rng: np.random.Generator, u_prev=None) -> MPCResult:
+    def plan(self, pose_xyt, progress_index: int, model, rng: np.random.Generator, u_prev=None,
+             reachable=None) -> MPCResult:
         """The control for the object at ``pose_xyt`` (3,) (m, m, rad) with monotonic progress
         index ``progress_index``; ``model`` a ``RolloutModel`` (a ``KernelRolloutModel`` takes the
         kernel path); ``u_prev`` (2,) the previously executed control (for ``max_change``,
-        ``include_previous`` and ``switch_cost_m``), None if there is none. Draws the perturbations
-        from ``rng``."""
+        ``include_previous`` and ``switch_cost_m``), None if there is none; ``reachable`` a function
+        of the first controls ``(Q, 2)`` returning ``(Q,)`` bool (False: ``unreachable_cost_m``), or
+        None. Draws the perturbations from ``rng``."""
         cfg, ref = self.cfg, self.reference
         pose = np.asarray(pose_xyt, dtype=float)
         if self.samples <= 0 or self.horizon <= 0:
@@ -127,15 +141,25 @@ class SamplingPlanner:
         step = getattr(model, "typical_step_m", None) if cfg.clamp_desired else None
         batch.start(pose[0], pose[1], rt[j0] + float(wrap_angle(pose[2] - rt[j0])), j0, float(step) if step else None)
         up = None if u_prev is None else np.asarray(u_prev, dtype=float)
-        u0 = self._roll_out(batch, up)
-        cost = self.score(batch, j0, u0, up)
+        data = getattr(getattr(model, "dataset", None), "controls", None) if cfg.data_candidates else None
+        u0 = self._roll_out(batch, up, data)
+        cost = self.score(batch, j0, u0, up, self._risk(model, u0))
+        if reachable is not None and cfg.unreachable_cost_m:
+            cost += cfg.unreachable_cost_m * ~np.asarray(reachable(u0.astype(np.float64)), bool)
         q = int(np.argmin(cost))
         best = batch.traj[:, :, q].astype(np.float64)
         best[:, 2] = wrap_angle(best[:, 2])
         return MPCResult(u0[q].astype(np.float64), float(cost[q]), best, min(j0 + 1, len(ref) - 1), cost)
 
-    def _roll_out(self, batch: RolloutBatch, u_prev: np.ndarray | None) -> np.ndarray:
-        """Advance the batch over the horizon; returns the first controls ``(Q, 2)``."""
+    def _risk(self, model, u0: np.ndarray) -> np.ndarray | None:
+        """Gamma's translation std (m) at the first controls, when ``risk_weight`` asks for it and the
+        model offers it (``forward_translation_std``)."""
+        std = getattr(model, "forward_translation_std", None) if self.cfg.risk_weight else None
+        return None if std is None else std(u0.astype(np.float64))
+
+    def _roll_out(self, batch: RolloutBatch, u_prev: np.ndarray | None, data: np.ndarray | None = None) -> np.ndarray:
+        """Advance the batch over the horizon; returns the first controls ``(Q, 2)`` (``data``: see
+        ``first_controls``)."""
         # the phases as bound methods, looked up once (the loop runs them L times)
         search, desire, inverse, forward, integrate = (batch.search_windows, batch.desired_motion,
                                                        batch.inverse_model, batch.forward_model, batch.integrate)
@@ -146,7 +170,7 @@ class SamplingPlanner:
             desire(k)
             a, b = inverse(k)
             if k == 0:
-                u0 = self.first_controls(a, b, u_prev)
+                u0 = self.first_controls(a, b, u_prev, data)
                 a, b = u0[:, 0], u0[:, 1]
             integrate(k, *forward(a, b))
         search(self.horizon)

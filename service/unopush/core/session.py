@@ -220,7 +220,8 @@ class Tracker:
             planner = self._planner
             if c.far_lookahead > 0 and self.error_m > c.far_error_m:
                 planner = self._far_planner
-            self.mpc_result = planner.plan(pose, self.progress_index, self.models, self.rng, u_prev)
+            self.mpc_result = planner.plan(pose, self.progress_index, self.models, self.rng, u_prev,
+                                           reachable=lambda U: self.exec.reachable(U, pose))
             self.exec.start(self.mpc_result.control, pose, inp.pusher_xy, u_prev)
             step = self.exec.tick(pose, inp.pusher_xy)
         return self._out(step.path, step.speed_mps)

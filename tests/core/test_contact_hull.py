@@ -1,0 +1,144 @@
+"""The contact hull (core/contact_hull.py) and the executor's hull hop (core/execution.py)."""
+
+import math
+
+import numpy as np
+from unopush.core.contact_hull import ContactHull, convex_hull, line_entry, ray_exit
+from unopush.core.controls import body_to_table_point, table_to_body_point
+from unopush.core.execution import ExecutionConfig, PushExecutor
+
+SQUARE = np.array([[0.05, -0.05], [0.05, 0.05], [-0.05, 0.05], [-0.05, -0.05]])
+
+
+def _box_outline(hx: float, hy: float, n: int = 400) -> np.ndarray:
+    """Points on the outline of a box (half sizes hx, hy), every direction."""
+    a = np.linspace(-math.pi, math.pi, n, endpoint=False)
+    d = np.stack([np.cos(a), np.sin(a)], 1)
+    t = np.minimum(hx / np.maximum(np.abs(d[:, 0]), 1e-12), hy / np.maximum(np.abs(d[:, 1]), 1e-12))
+    return d * t[:, None]
+
+
+def test_convex_hull_is_counter_clockwise_and_drops_interior_points():
+    pts = np.vstack([SQUARE, [[0.0, 0.0], [0.01, 0.02]]])
+    V = convex_hull(pts)
+    assert len(V) == 4
+    area = 0.5 * np.sum(V[:, 0] * np.roll(V[:, 1], -1) - np.roll(V[:, 0], -1) * V[:, 1])
+    assert area > 0 and math.isclose(area, 0.01)
+
+
+def test_ray_exit_and_line_entry_on_a_square():
+    V = convex_hull(SQUARE)
+    r = ray_exit(V, np.array([0.0, math.pi / 4, math.pi]))
+    assert np.allclose(r, [0.05, 0.05 * math.sqrt(2), 0.05])
+    s = line_entry(V, np.array([0.12, 0.01]), np.array([-1.0, 0.0]))
+    assert math.isclose(s, 0.07)
+    assert line_entry(V, np.array([0.12, 0.08]), np.array([-1.0, 0.0])) is None  # passes above
+
+
+def test_uncovered_sectors_are_passed_on_the_fallback_circle():
+    hull = ContactHull(cap_m=0.15)
+    outline = _box_outline(0.1, 0.05)
+    hull.add(outline[outline[:, 1] < 0.0])  # the -y half only
+    pts = np.array(hull.route(np.array([0.1, 0.01]), np.array([-0.1, 0.01]), 0.004, 0.05)[:-1])
+    phi = np.arctan2(pts[:, 1], pts[:, 0])
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    over = (phi > 0.5) & (phi < 2.6)
+    assert over.any() and (r[over] >= 0.15 - 1e-9).all()  # the short way over +y, on the cap circle
+
+
+def test_coverage_needs_every_sector_involved():
+    hull = ContactHull(bin_rad=0.2, min_points=8)
+    assert not hull.covered(0.0, 0.5)
+    right = _box_outline(0.1, 0.05)
+    hull.add(right[np.abs(np.arctan2(right[:, 1], right[:, 0])) < 1.0])  # only the +x side was pushed
+    assert hull.usable() is False or not hull.covered(math.pi, 0.0)
+    assert not hull.covered(0.0, math.pi)
+    hull.add(right)
+    assert hull.usable() and hull.covered(0.0, math.pi) and hull.covered(1.0, -2.5)
+
+
+def test_route_goes_round_the_grown_hull():
+    hull = ContactHull()
+    hull.add(_box_outline(0.1, 0.05))
+    a, b = np.array([0.1, 0.0]), np.array([-0.1, 0.01])  # opposite faces
+    pts = hull.route(a, b, 0.004, 0.05)
+    assert len(pts) > 50  # half way round in 0.05 rad steps
+    assert (hull.outside_by(np.array(pts[:-1])) > 0.003).all()  # never within 3 mm of the hull
+    assert np.hypot(*np.array(pts[:-1]).T).max() < 0.12  # the cap radius only where not covered
+    assert np.allclose(pts[-1], b)
+    assert not hull.clear_segment(a, b) and hull.clear_segment(a, np.array([0.1, 0.03]))  # along a face
+
+
+def _executor_with_hull() -> PushExecutor:
+    ex = PushExecutor(ExecutionConfig())
+    ex.hull.add(_box_outline(0.1 + 0.005, 0.05 + 0.005))  # the pusher (5 mm) centre on the grown box
+    ex.contact_radius_max = 0.11
+    return ex
+
+
+def test_hull_hop_starts_just_before_contact_without_a_reposition():
+    ex = _executor_with_hull()
+    pose = np.array([0.2, -0.1, 0.3])
+    pusher = body_to_table_point(pose, np.array([0.105, 0.0]))  # in contact with the +x face
+    u = np.array([math.pi / 2, 0.0])  # push the +y face towards -y, through the centre
+    assert ex.start(u, pose, pusher, u_prev=np.array([0.0, 0.0]))
+    step = ex.tick(pose, pusher)
+    assert step.phase == "hop" and math.isclose(step.speed_mps, ex.cfg.travel_speed_mps)
+    goal = table_to_body_point(pose, body_to_table_point(pose, ex.hop_goal))
+    assert np.allclose(goal, [0.0, 0.055 + ex.cfg.standoff_m], atol=1e-9)
+    # follow the hop: the pusher never comes closer than the margin's 98 % to the hull
+    for _ in range(40):
+        pusher = step.path[-1]
+        assert ex.hull.outside_by(table_to_body_point(pose, pusher)[None])[0] > -1e-9
+        step = ex.tick(pose, pusher)
+        if step.phase != "hop":
+            break
+    assert step.phase == "approach"
+    out = ex.tick(pose, pusher)
+    assert out.speed_mps == ex.cfg.speed_mps
+
+
+def test_without_coverage_the_executor_repositions_as_before():
+    ex = PushExecutor(ExecutionConfig())
+    pose = np.zeros(3)
+    assert not ex.start(np.array([math.pi / 2, 0.0]), pose, np.array([0.12, 0.0]))
+    assert ex.tick(pose, np.array([0.12, 0.0])).phase == "reposition"
+    off = PushExecutor(ExecutionConfig(hull_hop=False))
+    off.hull.add(_box_outline(0.105, 0.055))
+    assert not off.start(np.array([math.pi / 2, 0.0]), pose, np.array([0.105, 0.0]))
+
+
+def test_a_touch_during_the_hop_grows_the_hull():
+    ex = _executor_with_hull()
+    pose = np.zeros(3)
+    pusher = np.array([0.105, 0.0])
+    assert ex.start(np.array([math.pi / 2, 0.0]), pose, pusher, u_prev=np.zeros(2))
+    n = len(ex.hull)
+    moved = pose + np.array([0.002, 0.0, 0.0])
+    step = ex.tick(moved, pusher)
+    assert len(ex.hull) == n + 1 and ex.hop_touches == 1 and step.phase == "hop"
+
+
+def test_reachable_flags_pushes_from_beyond_the_workspace_edge():
+    from unopush.core.workspace import Workspace
+
+    ex = PushExecutor(ExecutionConfig(workspace=Workspace.rectangle((-0.22, 0.18), (-0.30, 0.30))))
+    ex.hull.add(_box_outline(0.105, 0.055))
+    ex.contact_radius_max = 0.11
+    pose = np.array([0.10, 0.0, 0.0])  # the +x face's contact at x = 0.205: beyond the edge
+    U = np.array([[0.0, 0.0], [math.pi, 0.0], [math.pi / 2, 0.0]])
+    assert ex.reachable(U, pose).tolist() == [False, True, True]
+    assert PushExecutor(ExecutionConfig()).reachable(U, pose).all()  # no workspace: all
+
+
+def test_fast_approach_stops_outside_the_largest_contact_radius():
+    ex = PushExecutor(ExecutionConfig(hull_hop=False))
+    ex.contact_radius_max = 0.06
+    pose = np.zeros(3)
+    pusher = np.array([0.09, 0.0])  # at the line start: the clearance circle, 0.06 + 0.03
+    ex.start(np.array([0.0, 0.0]), pose, pusher)
+    step = ex.tick(pose, pusher)
+    assert step.phase == "approach" and step.speed_mps == ex.cfg.travel_speed_mps
+    assert math.isclose(ex.fast_s, 0.09 - 0.06 - ex.cfg.standoff_m)
+    pusher = np.array([0.06 + ex.cfg.standoff_m, 0.0])
+    assert ex.tick(pose, pusher).speed_mps == ex.cfg.speed_mps

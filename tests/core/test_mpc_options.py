@@ -1,0 +1,82 @@
+"""The MPC's optional cost terms (core/mpc.py MPCConfig, core/planner.py) and Gamma's uncertainty
+(core/gp.py ``forward_translation_std``): each changes the cost as documented, and off they change
+nothing (the default planner equals the old single-function MPC: tests/core/test_mpc_fast.py)."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from unopush.core.controls import control_distance
+from unopush.core.gp import PushModels
+from unopush.core.mpc import MPCConfig
+from unopush.core.planner import SamplingPlanner
+from unopush.core.synthetic import analytic_push_dataset
+from unopush.core.trajectories import circle
+
+POSE = np.array([0.151, 0.002, 0.1])
+U_PREV = np.array([3.0, 0.05])
+
+
+@pytest.fixture(scope="module")
+def models():
+    return PushModels().fit(analytic_push_dataset(40, np.random.default_rng(3)), rng=np.random.default_rng(3))
+
+
+def _plan(models, cfg, **kw):
+    return SamplingPlanner(circle(0.15).points, cfg).plan(POSE, 0, models, np.random.default_rng(7), U_PREV, **kw)
+
+
+def test_latent_std_is_predict_std_without_the_noise(models):
+    rng = np.random.default_rng(0)
+    U = np.stack([rng.uniform(-np.pi, np.pi, 30), rng.uniform(-0.3, 0.3, 30)], 1)
+    bank = models.bank("forward")
+    full = bank.predict_std(models.control_features(U))[:, :2]
+    noise = np.sqrt(bank.noise[:2]) * bank.y_std[:2]
+    expect = np.hypot(*np.sqrt(np.maximum(full ** 2 - noise ** 2, 0.0)).T) / 1000.0  # mm -> m
+    assert np.allclose(models.forward_translation_std(U), expect, rtol=1e-6, atol=1e-9)
+    near = models.forward_translation_std(models.dataset.controls)
+    assert np.median(near) < np.median(models.forward_translation_std(U))  # smaller at the data
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_risk_term_adds_weight_times_horizon_times_std(models, precision):
+    base = replace(MPCConfig(), kernel_precision=precision)
+    plain = _plan(models, base)
+    risky = _plan(models, replace(base, risk_weight=0.5))
+    first = plain.costs  # same draws: the rollouts are the same, only the cost differs
+    U0 = np.asarray(_first_controls(models, base))
+    expect = first + 0.5 * base.horizon * models.forward_translation_std(U0)
+    assert np.allclose(risky.costs, expect, rtol=1e-5, atol=1e-7)
+
+
+def _first_controls(models, cfg):
+    planner = SamplingPlanner(circle(0.15).points, cfg)
+    captured = {}
+    orig = planner.first_controls
+
+    def spy(*args):
+        captured["U"] = orig(*args)
+        return captured["U"]
+
+    planner.first_controls = spy
+    planner.plan(POSE, 0, models, np.random.default_rng(7), U_PREV)
+    return captured["U"].astype(np.float64)
+
+
+def test_change_cost_and_unreachable_cost(models):
+    base = MPCConfig()
+    plain = _plan(models, base)
+    U0 = _first_controls(models, base)
+    changed = _plan(models, replace(base, change_cost_m=0.01))
+    assert np.allclose(changed.costs, plain.costs + 0.01 * control_distance(U0, U_PREV), atol=1e-7)
+    mask = np.arange(base.samples) % 2 == 0
+    blocked = _plan(models, replace(base, unreachable_cost_m=0.05), reachable=lambda U: mask[:len(U)])
+    assert np.allclose(blocked.costs, plain.costs + 0.05 * ~mask, atol=1e-7)
+    assert np.array_equal(_plan(models, base, reachable=lambda U: mask).costs, plain.costs)  # off: no effect
+
+
+def test_data_candidates_are_the_latest_controls(models):
+    cfg = replace(MPCConfig(), data_candidates=5)
+    U0 = _first_controls(models, cfg)
+    assert np.allclose(U0[-5:], models.dataset.controls[-5:], atol=1e-6)
+    assert np.allclose(U0[1], U_PREV, atol=1e-6)  # include_previous kept
