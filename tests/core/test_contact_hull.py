@@ -142,3 +142,14 @@ def test_fast_approach_stops_outside_the_largest_contact_radius():
     assert math.isclose(ex.fast_s, 0.09 - 0.06 - ex.cfg.standoff_m)
     pusher = np.array([0.06 + ex.cfg.standoff_m, 0.0])
     assert ex.tick(pose, pusher).speed_mps == ex.cfg.speed_mps
+
+
+def test_the_same_push_again_continues_without_a_hop():
+    ex = _executor_with_hull()
+    pose = np.zeros(3)
+    u = np.array([0.0, 0.0])  # push the +x face towards -x through the centre
+    pusher = np.array([0.105 + 0.001, 0.0])  # where the last push left it: on that line, at the face
+    assert ex.start(u, pose, pusher, u_prev=u)
+    assert ex.phase == "approach" and np.allclose(ex.line_start, pusher)
+    assert math.isclose(ex.contact_s, 0.001, abs_tol=1e-9)  # the face is 1 mm ahead
+    assert ex.tick(pose, pusher).speed_mps == ex.cfg.speed_mps

@@ -264,6 +264,8 @@ class PushExecutor:
         self.last_unmoved_s = 0.0
         self.smoothed = self.hopped = False
         goal = self._hop_goal() if self._can_hop() else None
+        if goal is not None and self.hop_contact_s is not None and self._continue_from(pose, pusher, goal):
+            return True
         route = None if goal is None else self._hop_route(pose, pusher, goal)
         if route is not None:
             self.hop_goal, self.hop_route, self.hop_ticks, self.hop_touches = goal, route, 0, 0
@@ -280,6 +282,19 @@ class PushExecutor:
         self.phase = "reposition"
         self.reposition_ticks = 0
         return False
+
+    def _continue_from(self, pose: np.ndarray, pusher: np.ndarray, goal_body: np.ndarray) -> bool:
+        """The pusher already lies on the new push line between the hop's goal and the expected
+        contact (the same push again, or nearly): push on from where it is, no hop and no back-off."""
+        c = self.cfg
+        d = push_direction(self.u)
+        rel = table_to_body_point(pose, pusher) - goal_body
+        along = float(rel @ d)
+        if abs(float(rel @ np.array([-d[1], d[0]]))) > c.arrive_tol_m or not -c.arrive_tol_m <= along <= c.standoff_m:
+            return False
+        self._begin_line(pose, pusher.copy(), max(c.standoff_m - along, 0.0))
+        self.smoothed = self.hopped = True
+        return True
 
     def _begin_line(self, pose: np.ndarray, line_start: np.ndarray, contact_s: float | None = None) -> None:
         """Start the approach along the push line from ``line_start`` (table frame); ``contact_s`` (m)
