@@ -502,11 +502,13 @@ class Goal(Message):
     goal_id: GoalId
     client_id: Name = "anonymous"
     reference: ReferenceSpec | None
-    # "object": the reference starts at the object's pose when tracking starts (default for shapes);
+    # "object": the reference starts at the object's pose when tracking starts, moved and turned so its
+    # first heading lies along the object's (default for shapes);
+    # "object_position": moved to start at the object's position, its directions those given (not turned);
     # "table": coordinates are absolute in the table frame (default for waypoint lists);
     # "auto": anchored at the object, then turned about it to keep the largest margin to the workspace
     # edge (up to 0.12 m); shifted only if no turn fits it (unopush.core.placement).
-    anchor: Literal["object", "table", "auto"] | None = None
+    anchor: Literal["object", "object_position", "table", "auto"] | None = None
     models: GoalModels = ModelSource(source="learn")
     online_update: bool = True
     mpc: MpcParams = MpcParams()

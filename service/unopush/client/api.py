@@ -1,18 +1,18 @@
 """The Python client of the UNO Push service (docs/client.md).
 
-    from unopush.client.api import UnoPushClient
-    from unopush.protocol import CircleRef
+    import unopush
 
-    with UnoPushClient("tcp/127.0.0.1:7447") as client:
+    with unopush.Client("tcp/127.0.0.1:7447") as client:
         client.learn("cylinder-x", pushes=10)
-        result = client.track(CircleRef(radius_m=0.15), model="cylinder-x", on_feedback=print)
+        result = client.track(unopush.Circle(0.15), model="cylinder-x", on_feedback=print)
         print(result.status, result.mae_mm)
 
 Connection options are read as the command line reads them: the arguments, then ``UNOPUSH_CONNECT``,
 ``UNOPUSH_PREFIX`` and ``ZENOH_CONFIG``, then the defaults. Every reply is a typed message of
 ``unopush.protocol``; failures raise the project's errors (``unopush.errors``): ``TransportError``
 (no router), ``NoAnswer`` (no service under the prefix), ``GoalRejected``, ``GoalTimeout``,
-``GoalNotActive``, ``ServiceRefused``, ``ProtocolError``.
+``GoalNotActive``, ``ServiceRefused``, ``ProtocolError``. ``unopush.AsyncClient``
+(``unopush.client.async_api``) is the same over asyncio.
 """
 
 from __future__ import annotations
@@ -145,17 +145,21 @@ class UnoPushClient:
     # -- goals -----------------------------------------------------------------------------------------
     def submit(self, goal: Goal | Mapping[str, Any], on_feedback: FeedbackCallback | None = None) -> GoalHandle:
         """Send a goal; the handle follows it (``wait``, ``cancel``). GoalRejected if the service refuses it."""
-        goal = goal if isinstance(goal, Goal) else decode(Goal, dict(goal))
+        goal = as_goal(goal)
         handle = GoalHandle(self, goal, on_feedback)
         try:
-            reply = decode(GoalReply, self.ask(self.keys.goal_send, goal.to_bytes()))
+            self.send(goal)
         except BaseException:
             handle.close()
             raise
-        if not reply.accepted:
-            handle.close()
-            raise GoalRejected(goal.goal_id, reply.code, reply.reason)
         return handle
+
+    def send(self, goal: Goal) -> GoalReply:
+        """Send a goal whose feedback and result are subscribed already (a handle's); GoalRejected if refused."""
+        reply = decode(GoalReply, self.ask(self.keys.goal_send, goal.to_bytes()))
+        if not reply.accepted:
+            raise GoalRejected(goal.goal_id, reply.code, reply.reason)
+        return reply
 
     def run(self, goal: Goal, on_feedback: FeedbackCallback | None, timeout_s: float) -> GoalResult:
         """Submit and wait; Ctrl-C (KeyboardInterrupt) cancels the goal before it propagates."""
@@ -218,6 +222,14 @@ class UnoPushClient:
         """The result of a goal, None while it runs (``wait``: block until it ends, up to ``timeout_s``)."""
         raw = self.ask(self.keys.goal_result_query, ResultRequest(goal_id=goal_id, wait=wait).to_bytes(), timeout_s)
         return decode(GoalResult, raw) if "status" in json.loads(raw) else None
+
+
+Client = UnoPushClient  # the name ``unopush.Client`` exports
+
+
+def as_goal(goal: Goal | Mapping[str, Any]) -> Goal:
+    """A goal as given, or validated from a dict (ProtocolError naming the field)."""
+    return goal if isinstance(goal, Goal) else decode(Goal, dict(goal))
 
 
 def error_reply(raw: bytes) -> ErrorReply | None:

@@ -12,9 +12,12 @@ from unopush.client.common import EXIT_USAGE, Output, add_common, run_client
 from unopush.client.goals import tracking_goal
 from unopush.client.options import Parser, add_alias
 from unopush.client.run_goal import run_goal
-from unopush.core.trajectories import waypoints_from_csv_text
+from unopush.core.trajectories import waypoint_rows_from_csv_text
 from unopush.errors import UnoPushError
 from unopush.protocol import Goal
+
+# `--relative MODE` -> the goal's anchor (docs/protocol.md)
+RELATIVE_ANCHORS = {"translate": "object_position", "turn": "object"}
 
 
 def build_parser() -> Parser:
@@ -32,8 +35,12 @@ def build_parser() -> Parser:
     letter.add_argument("--height-m", type=float, default=0.2, help="m (default 0.2)")
     add_alias(letter, "--height", dest="height_m", type=float)
     wp = sub.add_parser("waypoints", help="waypoints from a CSV file")
-    wp.add_argument("--file", required=True, help="CSV of x,y[,theta] in metres")
-    wp.add_argument("--relative", action="store_true", help="anchor at the object's pose instead of the table")
+    wp.add_argument("--file", required=True,
+                    help="CSV of x,y[,theta] (m, m, rad); a theta column is the heading wanted at each waypoint")
+    wp.add_argument("--relative", nargs="?", const="turn", choices=RELATIVE_ANCHORS, default=None,
+                    help="start the path at the object instead of the table's origin: 'translate' moves it "
+                         "there, directions as in the file; 'turn' (bare --relative) also turns it so its "
+                         "first heading (theta, else the first segment) lies along the object's heading")
     for s in (circle, square, letter, wp):
         _add_goal_options(s)
     return p
@@ -45,7 +52,8 @@ def _add_goal_options(s: argparse.ArgumentParser) -> None:
     src.add_argument("--model", help="transfer this stored model")
     src.add_argument("--learn", type=int, metavar="PUSHES",
                      help="learn from this many random pushes first (the default, with 10)")
-    s.add_argument("--save-as", help="store the learned model under this name")
+    s.add_argument("--save-as", metavar="NAME", help="store the learned model under this name")
+    add_alias(s, "--save", dest="save_as")
     s.add_argument("--no-update", action="store_true", help="no online model update")
     s.add_argument("--horizon", type=int, default=20, help="MPC horizon L (default 20)")
     add_alias(s, "--L", dest="horizon", type=int)
@@ -68,14 +76,14 @@ def reference_of(args: argparse.Namespace) -> dict:
     if args.kind == "letter":
         return {"kind": "letter", "letter": args.letter, "height_m": args.height_m}
     with open(args.file) as f:
-        return {"kind": "waypoints", "points": waypoints_from_csv_text(f.read()).points[:, :2].tolist()}
+        return {"kind": "waypoints", "points": waypoint_rows_from_csv_text(f.read()).tolist()}
 
 
 def goal_from_args(args: argparse.Namespace) -> Goal:
     return tracking_goal(reference_of(args), model=args.model, learn_pushes=args.learn or 10, save_as=args.save_as,
                          online_update=not args.no_update, horizon=args.horizon, samples=args.samples,
                          seed=args.seed, speed_mps=args.speed_mps,
-                         anchor="object" if args.kind == "waypoints" and args.relative else None,
+                         anchor=RELATIVE_ANCHORS.get(args.relative) if args.kind == "waypoints" else None,
                          goal_id=args.goal_id, client_id="cli")
 
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from unopush.core.se2 import compose_xyt, relative_xyt
+from unopush.core.se2 import compose_xyt, relative_xyt, wrap_angle
 from unopush.errors import UnoPushError
 
 #: Default waypoint spacing (m), as in the paper's set-up notes (4 mm).
@@ -84,7 +84,7 @@ def resample(points, spacing: float = SPACING_M, max_points: int = MAX_RESAMPLED
         raise TrajectoryError("a reference needs at least two points")
     if not np.isfinite(P).all():
         raise TrajectoryError("a reference needs finite points")
-    counts = [math.ceil(np.hypot(*(b - a)) / spacing - 1e-9) for a, b in zip(P[:-1], P[1:], strict=True)]
+    counts = _segment_counts(P, spacing)
     if 1 + sum(counts) > max_points:
         raise TrajectoryError(f"resampled at {spacing:g} m the reference has {1 + sum(counts)} waypoints, "
                               f"more than {max_points}")
@@ -98,6 +98,28 @@ def resample(points, spacing: float = SPACING_M, max_points: int = MAX_RESAMPLED
     if len(xy) < 2:
         raise TrajectoryError("reference has zero length")
     return np.column_stack([xy, _headings(xy)])
+
+
+def _segment_counts(P: np.ndarray, spacing: float) -> list[int]:
+    """How many steps of at most ``spacing`` each segment of the polyline ``P`` (K, 2) is split into."""
+    return [math.ceil(np.hypot(*(b - a)) / spacing - 1e-9) for a, b in zip(P[:-1], P[1:], strict=True)]
+
+
+def resample_poses(points, spacing: float = SPACING_M, max_points: int = MAX_RESAMPLED_POINTS) -> np.ndarray:
+    """``resample`` for waypoints that carry their own heading ``(K, 3)`` (x, y, theta): the positions as
+    ``resample`` makes them, the given heading kept at every vertex and turned linearly (the short
+    way round) along each segment. At a repeated position (a zero-length segment) the later heading wins."""
+    P = np.asarray(points, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3:
+        raise TrajectoryError(f"waypoints with headings need 3 columns (x, y, theta), got shape {P.shape}")
+    xy = resample(P, spacing, max_points)[:, :2]
+    thetas = [P[:1, 2]]
+    for a, b, n in zip(P[:-1], P[1:], _segment_counts(P[:, :2], spacing), strict=True):
+        if n == 0:
+            thetas[-1] = np.concatenate([thetas[-1][:-1], b[2:3]])
+            continue
+        thetas.append(a[2] + np.arange(1, n + 1) / n * wrap_angle(b[2] - a[2]))
+    return np.column_stack([xy, wrap_angle(np.concatenate(thetas))])
 
 
 def circle(radius: float, centre=(0.0, 0.0), clockwise: bool = False, spacing: float = SPACING_M) -> Reference:
@@ -163,10 +185,30 @@ def anchor_at(reference: Reference | np.ndarray, start_pose_xyt) -> Reference:
     return Reference(moved, spacing)
 
 
+def translate_to(reference: Reference, start_xy) -> Reference:
+    """Shift a reference so its first waypoint lies at ``start_xy``; directions and headings unchanged."""
+    pts = np.array(reference.points, dtype=float)
+    pts[:, :2] += np.asarray(start_xy, dtype=float)[:2] - pts[0, :2]
+    return Reference(pts, reference.spacing_m)
+
+
 def waypoints_from_csv_text(text: str, spacing: float | None = None) -> Reference:
-    """Parse ``x,y[,theta]`` rows (m, m, rad); an optional non-numeric header line; blank lines and
-    ``#`` comments are skipped. Without theta, headings follow the path. ``spacing`` resamples
-    (then given thetas are replaced by path headings). Raises ``TrajectoryError`` naming the line."""
+    """Parse ``x,y[,theta]`` rows (m, m, rad) as :func:`waypoint_rows_from_csv_text` does. Without
+    theta, headings follow the path. ``spacing`` resamples (then given thetas are replaced by path
+    headings). Raises ``TrajectoryError`` naming the line."""
+    P = waypoint_rows_from_csv_text(text)
+    if spacing is not None:
+        return Reference(resample(P, spacing), spacing)
+    if P.shape[1] == 2:
+        P = np.column_stack([P, _headings(P)])
+    seg = np.hypot(*np.diff(P[:, :2], axis=0).T)
+    return Reference(P, float(np.mean(seg)) if len(seg) else SPACING_M)
+
+
+def waypoint_rows_from_csv_text(text: str) -> np.ndarray:
+    """The ``x,y[,theta]`` rows (m, m, rad) of a CSV text as given, ``(K, 2)`` or ``(K, 3)``: an optional
+    non-numeric header line; blank lines and ``#`` comments are skipped; every row has the same number
+    of columns. Raises ``TrajectoryError`` naming the line."""
     rows: list[list[float]] = []
     ncol = None
     for lineno, raw in enumerate(text.splitlines(), start=1):
@@ -190,13 +232,7 @@ def waypoints_from_csv_text(text: str, spacing: float | None = None) -> Referenc
         rows.append(vals)
     if len(rows) < 2:
         raise TrajectoryError(f"need at least 2 waypoints, got {len(rows)}")
-    P = np.array(rows)
-    if spacing is not None:
-        return Reference(resample(P, spacing), spacing)
-    if P.shape[1] == 2:
-        P = np.column_stack([P, _headings(P)])
-    seg = np.hypot(*np.diff(P[:, :2], axis=0).T)
-    return Reference(P, float(np.mean(seg)) if len(seg) else SPACING_M)
+    return np.array(rows)
 
 
 def _is_number(s: str) -> bool:

@@ -19,9 +19,10 @@ from unopush.protocol import Goal
 def build_reference(goal: Goal, object_pose_xyt: np.ndarray,
                     workspace: Workspace | None = None) -> trajectories.Reference:
     """The goal's reference in the table frame: as given (``table``), starting at the object's pose
-    (``object``), or (``auto``) anchored at the object, then turned about it to keep the largest margin
-    to the workspace edge, shifted only if no turn fits it (``unopush.core.placement``; without a known
-    workspace ``auto`` is ``object``)."""
+    (``object``: moved and turned, so its first heading lies along the object's), shifted to start at the
+    object's position with its directions kept (``object_position``), or (``auto``) anchored at the
+    object, then turned about it to keep the largest margin to the workspace edge, shifted only if no
+    turn fits it (``unopush.core.placement``; without a known workspace ``auto`` is ``object``)."""
     spec = goal.reference
     if spec is None:
         raise ValueError("goal has no reference")
@@ -32,16 +33,31 @@ def build_reference(goal: Goal, object_pose_xyt: np.ndarray,
     elif spec.kind == "letter":
         ref = trajectories.letter(spec.letter, height=spec.height_m)
     else:
-        xy = np.asarray([p[:2] for p in spec.points], dtype=float)
-        trajectories.check_polyline(xy)
-        ref = trajectories.Reference(trajectories.resample(xy, trajectories.SPACING_M), trajectories.SPACING_M)
+        ref = _waypoints(spec.points)
     pose = np.asarray(object_pose_xyt, dtype=float)
     anchor = goal.resolved_anchor()
+    if anchor == "object_position":
+        ref = trajectories.translate_to(ref, pose[:2])
     if anchor in ("object", "auto"):
         ref = trajectories.anchor_at(ref, pose)
     if anchor == "auto" and workspace is not None:
         ref = place_inside(ref, workspace, pose[:2])
     return ref
+
+
+def _waypoints(points: list[list[float]]) -> trajectories.Reference:
+    """A waypoint list resampled at the default spacing: headings along the path, or the given ones
+    when every waypoint has a theta (a list with some thetas only is refused: which would be meant?)."""
+    with_theta = sum(len(p) == 3 for p in points)
+    if with_theta not in (0, len(points)):
+        raise trajectories.TrajectoryError(f"{with_theta} of {len(points)} waypoints have a theta: "
+                                           "give it for every waypoint or for none")
+    xy = np.asarray([p[:2] for p in points], dtype=float)
+    trajectories.check_polyline(xy)
+    spacing = trajectories.SPACING_M
+    if with_theta:
+        return trajectories.Reference(trajectories.resample_poses(np.asarray(points, dtype=float), spacing), spacing)
+    return trajectories.Reference(trajectories.resample(xy, spacing), spacing)
 
 
 def outside_workspace(ref: trajectories.Reference, workspace: Workspace | None,
