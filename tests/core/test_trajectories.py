@@ -2,6 +2,8 @@ import time
 
 import numpy as np
 import pytest
+from unopush.core import trajectories
+from unopush.core.se2 import wrap_angle
 from unopush.core.trajectories import (
     MAX_COORDINATE_M,
     MAX_REFERENCE_LENGTH_M,
@@ -80,3 +82,17 @@ def test_resample_refuses_too_many_points_before_allocating_them():
     assert len(resample([[0.0, 0.0], [0.04, 0.0]], 0.004, max_points=11)) == 11
     with pytest.raises(TrajectoryError):
         resample([[0.0, 0.0], [0.04, 0.0]], 0.004, max_points=10)
+
+
+def test_resample_poses_keeps_vertex_headings_and_turns_the_short_way_between():
+    P = np.array([[0.0, 0.0, 3.0], [0.008, 0.0, -3.0], [0.008, 0.0, 1.0]])  # last: a turn in place
+    out = trajectories.resample_poses(P, 0.004)
+    np.testing.assert_allclose(out[:, :2], trajectories.resample(P, 0.004)[:, :2])
+    step = wrap_angle(-3.0 - 3.0) / 2  # through pi, not through 0
+    np.testing.assert_allclose(out[:, 2], wrap_angle([3.0, 3.0 + step, 1.0]))
+
+
+def test_waypoint_rows_keep_the_columns_given():
+    assert trajectories.waypoint_rows_from_csv_text("x,y,theta\n0,0,0.5\n1,0,0.7\n").tolist() == [[0, 0, 0.5],
+                                                                                                 [1, 0, 0.7]]
+    assert trajectories.waypoint_rows_from_csv_text("0,0\n1,0\n").shape == (2, 2)

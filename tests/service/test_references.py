@@ -80,3 +80,37 @@ def test_anchor_auto_moves_a_circle_away_from_the_nearer_edge():
     assert outside_workspace(auto, reach, margin_m=0.0) is None
     # no workspace known: auto is object
     assert np.array_equal(build_reference(Goal(**spec, anchor="auto"), pose, None).points, anchored.points)
+
+
+def anchored_goal(points, anchor) -> Goal:
+    return Goal.model_validate({"schema": 1, "goal_id": "g1", "anchor": anchor,
+                                "reference": {"kind": "waypoints", "points": points}})
+
+
+OBJECT_POSE = np.array([0.05, -0.1, np.pi / 2])
+EAST = [[0.0, 0.0], [0.02, 0.0]]
+
+
+def test_anchor_object_moves_and_turns_the_path_along_the_object_heading():
+    ref = build_reference(anchored_goal(EAST, "object"), OBJECT_POSE)
+    np.testing.assert_allclose(ref.points[0], OBJECT_POSE, atol=1e-12)
+    np.testing.assert_allclose(ref.points[-1, :2], [0.05, -0.08], atol=1e-12)  # east turned to north
+
+
+def test_anchor_object_position_only_moves_the_path():
+    ref = build_reference(anchored_goal(EAST, "object_position"), OBJECT_POSE)
+    np.testing.assert_allclose(ref.points[0, :2], OBJECT_POSE[:2], atol=1e-12)
+    np.testing.assert_allclose(ref.points[-1], [0.07, -0.1, 0.0], atol=1e-12)  # still east, heading 0
+
+
+def test_a_theta_column_is_kept_and_turned_with_the_path():
+    ref = build_reference(anchored_goal([[0.0, 0.0, 0.3], [0.02, 0.0, 0.5]], "table"), OBJECT_POSE)
+    assert ref.points[0, 2] == pytest.approx(0.3) and ref.points[-1, 2] == pytest.approx(0.5)
+    assert np.all(np.diff(ref.points[:, 2]) > 0)  # turned along the segment, not the path's heading 0
+    turned = build_reference(anchored_goal([[0.0, 0.0, 0.3], [0.02, 0.0, 0.5]], "object"), OBJECT_POSE)
+    assert turned.points[0, 2] == pytest.approx(np.pi / 2) and turned.points[-1, 2] == pytest.approx(np.pi / 2 + 0.2)
+
+
+def test_a_theta_on_some_waypoints_only_is_refused():
+    with pytest.raises(TrajectoryError, match="1 of 2 waypoints have a theta"):
+        build_reference(anchored_goal([[0.0, 0.0, 0.3], [0.02, 0.0]], "table"), OBJECT_POSE)
