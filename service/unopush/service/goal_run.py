@@ -233,6 +233,7 @@ class GoalRun:
         if reason:
             raise SafetyStop(reason)
         self.record.reference_xy = np.asarray(reference.points)[:, :2]
+        self.record.workspace = ctx.endpoint.workspace  # its outline in the run plot
         self.record.log("/reference", {"points": np.asarray(reference.points).round(5).tolist()})
         self.state = "tracking"
         tracker = self.controller.tracker(models, reference, self.goal.online_update, rng)

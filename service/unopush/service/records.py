@@ -18,7 +18,9 @@ from typing import Any
 
 import numpy as np
 
+from unopush.core.workspace import Workspace
 from unopush.errors import ProtocolError
+from unopush.service import run_plot
 from unopush.service.model_store import atomic_write_bytes
 
 TOPICS = ("/reference", "/object_pose", "/command", "/feedback", "/result", "/goal")
@@ -44,6 +46,7 @@ class RunRecord:
     messages: list[tuple[str, int, dict[str, Any]]] = field(default_factory=list)
     actual_xy: list[tuple[float, float]] = field(default_factory=list)
     reference_xy: np.ndarray | None = None
+    workspace: Workspace | None = None  # the endpoint's, for the run plot
 
     def log(self, topic: str, data: dict[str, Any], stamp_s: float | None = None) -> None:
         t_ns = int((time.time() if stamp_s is None else stamp_s) * 1e9)
@@ -62,7 +65,7 @@ class RunRecord:
         atomic_write_bytes(self.folder / "run.mcap", self._mcap_bytes())
         atomic_write_bytes(self.folder / "result.json", json.dumps(result, indent=2).encode())
         if self.reference_xy is not None or self.actual_xy:
-            atomic_write_bytes(self.folder / "path.png", self._plot_png(result))
+            atomic_write_bytes(self.folder / "path.png", run_plot.png_bytes(run_plot.RunPlot.of_record(self, result)))
         return self.folder
 
     def _mcap_bytes(self) -> bytes:
@@ -80,31 +83,3 @@ class RunRecord:
                                data=json.dumps(data).encode(), sequence=seq)
         writer.finish()
         return buf.getvalue()
-
-    def _plot_png(self, result: dict[str, Any]) -> bytes:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(figsize=(6, 6), dpi=100)
-        if self.reference_xy is not None:
-            ax.plot(self.reference_xy[:, 0] * 1e3, self.reference_xy[:, 1] * 1e3, "k--", lw=1,
-                    label="reference")
-        if self.actual_xy:
-            xy = np.asarray(self.actual_xy)
-            ax.plot(xy[:, 0] * 1e3, xy[:, 1] * 1e3, "C0-", lw=1.5, label="object")
-        mae = result.get("mae_mm")
-        title = f"{self.goal_id}: {result.get('status')}"
-        if mae is not None:
-            title += f", MAE {mae:.2f} mm, max {result.get('max_error_mm', float('nan')):.2f} mm"
-        ax.set_title(title, fontsize=9)
-        ax.set_xlabel("x [mm]")
-        ax.set_ylabel("y [mm]")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(True, lw=0.3)
-        ax.legend(loc="best", fontsize=8)
-        out = io.BytesIO()
-        fig.savefig(out, format="png", bbox_inches="tight")
-        plt.close(fig)
-        return out.getvalue()
