@@ -28,6 +28,8 @@ ARROW_M = 0.015
 # room around the paths in the view: this fraction of their extent, at least VIEW_MARGIN_M
 VIEW_MARGIN = 0.25
 VIEW_MARGIN_M = 0.02
+# the whole workspace is in view when it is at most this many times the paths' extent
+WORKSPACE_IN_VIEW = 4.0
 
 
 @dataclass(frozen=True)
@@ -74,7 +76,7 @@ def draw(plot: RunPlot) -> Figure:
     """The figure: the paths above, the error over time below."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(6, 8), dpi=100)
+    fig = Figure(figsize=(7.5, 8), dpi=100)
     path_ax, error_ax = fig.subplots(2, 1, gridspec_kw={"height_ratios": [3, 1]})
     _draw_paths(path_ax, plot)
     _draw_errors(error_ax, plot)
@@ -118,12 +120,12 @@ def _draw_paths(ax: Any, plot: RunPlot) -> None:
         ax.plot(*mm[-1], "x", color="C3", ms=7, label="object end")
         shown.append(mm)
     if shown:
-        _frame(ax, np.vstack(shown))
+        _frame(ax, np.vstack(shown), None if plot.workspace_xy is None else plot.workspace_xy * 1e3)
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
     ax.set_aspect("equal", adjustable="box")
     ax.grid(True, lw=0.3)
-    ax.legend(loc="best", fontsize=7)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)  # beside the paths, never over them
 
 
 def _direction_arrow(ax: Any, ref: np.ndarray) -> None:
@@ -135,9 +137,14 @@ def _direction_arrow(ax: Any, ref: np.ndarray) -> None:
     ax.annotate("", xy=tip, xytext=ref[0] * 1e3, arrowprops={"arrowstyle": "-|>", "color": "C2", "lw": 1.5})
 
 
-def _frame(ax: Any, points_mm: np.ndarray) -> None:
-    """The view: the paths with room around them (the workspace outline shows where it is that near)."""
+def _frame(ax: Any, points_mm: np.ndarray, workspace_mm: np.ndarray | None) -> None:
+    """The view: the paths with room around them, the whole workspace too unless it would shrink the
+    paths to a speck (more than WORKSPACE_IN_VIEW times their extent; its edge shows where it is near)."""
     lo, hi = points_mm.min(0), points_mm.max(0)
+    if workspace_mm is not None:
+        ws_extent = float((workspace_mm.max(0) - workspace_mm.min(0)).max())
+        if ws_extent <= WORKSPACE_IN_VIEW * float((hi - lo).max()):
+            lo, hi = np.minimum(lo, workspace_mm.min(0)), np.maximum(hi, workspace_mm.max(0))
     extent = float((hi - lo).max())
     half = extent / 2 + max(VIEW_MARGIN * extent, VIEW_MARGIN_M * 1e3)  # a square view: equal axes fill it
     centre = (lo + hi) / 2
@@ -151,8 +158,8 @@ def _draw_errors(ax: Any, plot: RunPlot) -> None:
     ax.plot(times, errors, "C0-", lw=1, label="distance to the reference")
     if len(errors):
         ax.axhline(float(errors.mean()), color="C1", ls="--", lw=1, label=f"mean {errors.mean():.2f} mm")
-        ax.legend(loc="upper right", fontsize=7)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     ax.set_xlabel("tracking time [s]" if plot.times_s is not None else "tracking step")
     ax.set_ylabel("error [mm]")
-    ax.set_ylim(bottom=0.0)
+    ax.set_ylim(0.0, max(1.0, 1.15 * float(errors.max())) if len(errors) else 1.0)  # a flat line stays in view
     ax.grid(True, lw=0.3)
