@@ -129,11 +129,13 @@ class AsyncGoalHandle:
         return self._result.done()
 
     async def feedback(self) -> AsyncIterator[GoalFeedback]:
-        """Every feedback message until the goal ends (then the iteration stops; ``result()`` has it)."""
+        """Every feedback message until the goal ends (then the iteration stops; ``result()`` has it).
+        A goal lost with its service raises TransportError here too."""
         while True:
             while self._backlog:
                 yield self._backlog.popleft()
             if self._result.done():
+                self._result.result()  # raises if the goal was lost
                 return
             self._changed.clear()
             try:
