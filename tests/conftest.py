@@ -10,6 +10,17 @@ from unopush.protocol import Keys
 from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
 
 
+def pytest_collection_modifyitems(config, items):
+    """Leave the ``slow`` tests out unless the -m expression names them (``pytest -m slow``): an
+    ``addopts = -m "not slow"`` would be replaced, not narrowed, by any other -m (``-m integration``)."""
+    if "slow" in (config.option.markexpr or ""):
+        return
+    slow = [item for item in items if item.get_closest_marker("slow")]
+    if slow:
+        config.hook.pytest_deselected(items=slow)
+        items[:] = [item for item in items if not item.get_closest_marker("slow")]
+
+
 @pytest.fixture
 def router_endpoint():
     endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
