@@ -319,16 +319,17 @@ class SimEndpoint:
             outcome = self._wait_ack(tick)
             if self._stop.is_set():
                 break
-            if outcome == "idle":  # nobody acked nor holds the lease: time stands still, tick n is re-announced
-                continue
-            if outcome != "reset":
-                self._apply_cmds()
-                for k in range(n_steps):
-                    self._physics_step()
-                    if (k + 1) % state_every == 0 and k + 1 < n_steps:
-                        self._publish_state()
-            self.timing["lockstep_tick_ms"] = (time.perf_counter() - t0) * 1000
-            tick += 1
+            # idle: nobody acked nor holds the lease: time stands still, tick n is re-announced
+            if outcome != "idle":
+                if outcome != "reset":
+                    self._apply_cmds()
+                    for k in range(n_steps):
+                        self._physics_step()
+                        if (k + 1) % state_every == 0 and k + 1 < n_steps:
+                            self._publish_state()
+                self.timing["lockstep_tick_ms"] = (time.perf_counter() - t0) * 1000
+                tick += 1
+            # the heartbeat also when idle: status/endpoint answers with its snapshot, which must not freeze
             if time.monotonic() >= next_status:
                 next_status = time.monotonic() + STATUS_PERIOD_S
                 self._heartbeat()

@@ -6,11 +6,12 @@ once broke the endpoint are in tests/service/test_reliability.py; this file gene
 
 from __future__ import annotations
 
+import queue
 import time
 
 import pytest
 from hypothesis import strategies as st
-from unopush.protocol import EeCommandReply, LeaseReply, SimResetReply, decode
+from unopush.protocol import Clock, ClockAck, EeCommandReply, LeaseReply, SimResetReply, decode
 from unopush_sim.spec import builtin_spec_data
 
 from tests.fuzz.conftest import PROFILES, fuzz
@@ -75,8 +76,8 @@ def settled_counters(stack: ServiceStack) -> dict[str, int]:
         last = seen
 
 
-def wait_counters(stack: ServiceStack, expected: dict[str, int]) -> dict[str, int]:
-    deadline = time.monotonic() + COUNTER_WAIT_S
+def wait_counters(stack: ServiceStack, expected: dict[str, int], timeout_s: float = COUNTER_WAIT_S) -> dict[str, int]:
+    deadline = time.monotonic() + timeout_s
     while True:
         seen = {k: endpoint_counters(stack)[k] for k in expected}
         if seen == expected or time.monotonic() > deadline:
@@ -175,3 +176,29 @@ def test_fuzzed_resets_are_refused_with_a_reason_before_the_scene_changes(guarde
         fuzz(strategy, lambda p: check_reset(guarded, p), profile, 40)
     finally:
         guarded.reset()  # the stack's object back where the other tests expect it
+
+
+# -- regressions found by the fuzzing -----------------------------------------------------------------
+
+def step_one_tick(stack: ServiceStack) -> None:
+    """Ack the tick the sim announces (as a lockstep client would): it steps once, then idles again."""
+    ticks: queue.Queue = queue.Queue()
+    sub = stack.session.declare_subscriber(stack.keys.clock, lambda s: ticks.put(decode(Clock, s.payload.to_bytes())))
+    try:
+        tick = ticks.get(timeout=5.0).tick
+    finally:
+        sub.undeclare()
+    stack.session.put(stack.keys.clock_ack, ClockAck(tick=tick, client_id=FUZZER).to_bytes())
+
+
+def test_the_endpoint_status_counts_refusals_made_while_the_sim_idles(guarded):
+    """Found by the slow ee/cmd profile: once the sim had stepped, its status/endpoint answered with the
+    snapshot of its last stepped tick, since an idle lockstep sim skipped its heartbeat; refusals made
+    while it idled never showed in the counters."""
+    stack = guarded
+    step_one_tick(stack)
+    before = settled_counters(stack)["refusals"]
+    forged = encode({"schema": 1, "seq": 1, "client_id": FUZZER, "kind": "stop"})  # no lease: not the holder
+    assert decode(EeCommandReply, one_reply(stack, stack.keys.ee_cmd, forged)).reason == "not the holder"
+    expected = {"refusals": before + 1}
+    assert wait_counters(stack, expected, timeout_s=3.0) == expected
