@@ -6,6 +6,7 @@ once broke the service are in tests/service/test_reliability.py; this file gener
 
 from __future__ import annotations
 
+import json
 import time
 import uuid
 
@@ -197,7 +198,8 @@ def check_pose(stack: ServiceStack, payload: bytes) -> None:
         sent = parse_json(payload)
     except ProtocolError:
         return
-    if isinstance(sent, dict) and held == sent:
+    # compared as JSON text: as dicts, true == 1 and 1.0 == 1
+    if isinstance(sent, dict) and json.dumps(held, sort_keys=True) == json.dumps(sent, sort_keys=True):
         decode(ObjectPose, payload)  # it holds exactly what was sent: then what was sent was valid
 
 
