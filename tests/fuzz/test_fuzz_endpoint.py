@@ -14,9 +14,9 @@ from hypothesis import strategies as st
 from unopush.protocol import Clock, ClockAck, EeCommandReply, LeaseReply, SimResetReply, decode
 from unopush_sim.spec import builtin_spec_data
 
+from tests.fuzz.checks import assert_still, one_reply, truth_xyt
 from tests.fuzz.conftest import PROFILES, fuzz
 from tests.fuzz.strategies import RAW_BYTES, encode, mutated, payloads
-from tests.fuzz.test_fuzz_service import assert_still, one_reply, truth_xyt
 from tests.service.stack import ServiceStack
 
 # the 300 kB and 100 000-deep examples make hypothesis warn about the size of their repr

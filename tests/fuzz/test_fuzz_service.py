@@ -16,7 +16,6 @@ from unopush.errors import ProtocolError
 from unopush.protocol import (
     CancelReply,
     ComponentStatus,
-    ErrorReply,
     GoalReply,
     GoalResult,
     GoalSummary,
@@ -28,40 +27,13 @@ from unopush.protocol import (
     parse_json,
 )
 
+from tests.fuzz.checks import assert_still, error_or, one_reply, truth_xyt
 from tests.fuzz.conftest import PROFILES, fuzz
 from tests.fuzz.strategies import RAW_BYTES, encode, mutated, payloads
 from tests.service.stack import ServiceStack, goal
 
 # the 300 kB and 100 000-deep examples make hypothesis warn about the size of their repr
 pytestmark = [pytest.mark.integration, pytest.mark.filterwarnings("ignore::hypothesis.errors.HypothesisWarning")]
-
-TRUTH_TOL = 1e-6  # m, rad: an idle lockstep sim does not step, so its ground truth is exactly still
-
-
-def one_reply(stack: ServiceStack, key: str, payload: bytes | None, timeout_s: float = 5.0) -> dict:
-    replies = stack.get_json(key, payload, timeout_s)
-    assert len(replies) == 1, f"{len(replies)} replies on {key} to {payload[:200]!r}"
-    return replies[0]
-
-
-def error_or(model, reply: dict):
-    """``reply`` parsed as ``model``, or as an ErrorReply that names the problem (returned as None)."""
-    if "error" in reply:
-        err = decode(ErrorReply, reply)
-        assert err.error.strip(), reply
-        return None
-    return decode(model, reply)
-
-
-def truth_xyt(stack: ServiceStack) -> tuple[str, float, float, float]:
-    t = stack.truth()
-    return t["object"], t["x"], t["y"], t["theta"]
-
-
-def assert_still(before: tuple, after: tuple) -> None:
-    moved = [abs(a - b) for a, b in zip(before[1:], after[1:], strict=True)]
-    assert before[0] == after[0] and max(moved) <= TRUTH_TOL, (before, after)
-
 
 def counters(stack: ServiceStack) -> dict[str, int]:
     return stack.status("service")["counters"]
@@ -129,10 +101,8 @@ def test_fuzzed_cancels_get_a_reply_naming_the_problem(guarded, profile):
 
 def check_result(stack: ServiceStack, payload: bytes) -> None:
     reply = one_reply(stack, stack.keys.goal_result_query, payload)
-    if "error" in reply:
-        assert decode(ErrorReply, reply).error.strip(), reply
-    elif "status" in reply:  # the result of one of the fuzzed goals that happened to be valid
-        decode(GoalResult, reply)
+    if "error" in reply or "status" in reply:  # a status: the result of a fuzzed goal that happened to be valid
+        error_or(GoalResult, reply)
     else:
         GoalSummary.model_validate(reply)
 
