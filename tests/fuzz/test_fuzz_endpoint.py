@@ -24,7 +24,7 @@ pytestmark = [pytest.mark.integration, pytest.mark.filterwarnings("ignore::hypot
 
 FUZZER = "fuzzer"
 ARM_TOL_M = 1e-4        # the tip of an arm at rest, between two readings
-COUNTER_WAIT_S = 20.0   # the sim's status is refreshed once per completed tick (a holder's tick waits 10 s)
+COUNTER_WAIT_S = 20.0   # the sim's 1 Hz status waits for the tick to end (an unacked holder's tick: 10 s)
 
 
 class Holder:
