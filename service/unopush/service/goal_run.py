@@ -23,7 +23,7 @@ from unopush.protocol import Goal, GoalResult, clip
 from unopush.service.context import GoalContext
 from unopush.service.goal_config import goal_controller
 from unopush.service.models_phase import analytic_models, learn_models, load_models
-from unopush.service.records import RunRecord, run_folder
+from unopush.service.records import RunRecord, model_provenance, run_folder
 from unopush.service.references import build_reference, outside_workspace
 from unopush.service.reoptimiser import Reoptimiser
 from unopush.service.tick_loop import TickLoop
@@ -111,10 +111,11 @@ class GoalRun:
         mae_mm = max_mm = model_name = ticker = None
         try:
             rng = self.controller.rng()
-            self.record.log("/goal", goal.to_dict())
+            self.record.begin(goal, ctx, self.controller)
             ticker = ctx.make_ticker()
             await ctx.endpoint.acquire()
             models, model_name = await self._models(ticker, rng)
+            self.record.metadata("model", model_provenance(goal.models, model_name, models))
             if goal.reference is not None:
                 mae_mm, max_mm = await self._track(ticker, models, rng)
             status, reason = "succeeded", ""

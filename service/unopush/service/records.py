@@ -1,27 +1,42 @@
-"""Run records: every goal leaves ``runs/<goal id>/`` with ``run.mcap`` (which Foxglove opens),
-``result.json`` and ``path.png`` (reference vs. actual path).
+"""Run records: every goal leaves ``runs/<goal id>/`` with ``run.mcap`` (which Foxglove opens: the
+channels of ``record_channels``, docs/records.md), ``result.json`` and ``path.png`` (reference vs.
+actual path).
 
-Messages are collected in memory during the run (a goal is a few thousand small messages) and
-written once at the end, in a worker thread, each file atomically; then the goal releases them (a
-finished goal keeps only its result). The folder of a goal is always a direct child of the runs
-folder (:func:`run_folder`).
+``run.mcap`` is written while the goal runs, by the record's writer thread (``record_writer``):
+:meth:`RunRecord.log` only queues a message, the thread converts and writes it and flushes at least
+once a second, so a killed service leaves a readable record up to its last second. The result
+closes it (complete); ``result.json`` and ``path.png`` are then written atomically. A released
+record keeps nothing in memory. The folder of a goal is always a direct child of the runs folder
+(:func:`run_folder`).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import io
 import json
+import platform
 import time
 from dataclasses import dataclass, field
+from importlib import metadata as package_metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from unopush import __version__
 from unopush.errors import ProtocolError
 from unopush.service.model_store import atomic_write_bytes
+from unopush.service.record_writer import FLUSH_S, HANDLERS, RecordWriter
 
-TOPICS = ("/reference", "/object_pose", "/command", "/feedback", "/result", "/goal")
+if TYPE_CHECKING:
+    from unopush.core.workspace import Workspace
+    from unopush.protocol import Goal
+    from unopush.service.context import GoalContext
+    from unopush.service.goal_config import GoalController
+
+TOPICS = tuple(HANDLERS)  # what RunRecord.log accepts
 
 
 def run_folder(runs_dir: Path, goal_id: str) -> Path:
@@ -41,45 +56,68 @@ def run_folder(runs_dir: Path, goal_id: str) -> Path:
 class RunRecord:
     goal_id: str
     folder: Path
-    messages: list[tuple[str, int, dict[str, Any]]] = field(default_factory=list)
-    actual_xy: list[tuple[float, float]] = field(default_factory=list)
+    actual_xy: list[tuple[float, float]] = field(default_factory=list)   # for path.png
     reference_xy: np.ndarray | None = None
+    flush_s: float = FLUSH_S   # the longest a logged message waits before it is in the file
+    _writer: RecordWriter | None = field(default=None, repr=False)
+    _closed: bool = field(default=False, repr=False)
 
-    def log(self, topic: str, data: dict[str, Any], stamp_s: float | None = None) -> None:
-        t_ns = int((time.time() if stamp_s is None else stamp_s) * 1e9)
-        self.messages.append((topic, t_ns, data))
+    def log(self, topic: str, data: Any, stamp_s: float | None = None) -> None:
+        """Queue one message (a dict, or a contract message, converted in the writer thread) for
+        ``run.mcap``; returns at once (the first one starts the writer thread)."""
+        if topic not in HANDLERS:
+            raise ValueError(f"unknown run record topic {topic!r} (have {', '.join(TOPICS)})")
+        writer = self._open()
+        if writer is not None:
+            writer.put(topic, time.time_ns() if stamp_s is None else int(stamp_s * 1e9), data)
+
+    def metadata(self, name: str, values: dict[str, Any]) -> None:
+        """An MCAP metadata record (values that are not strings are written as JSON)."""
+        writer = self._open()
+        if writer is not None:
+            writer.metadata(name, dumps_values(values))
+
+    def begin(self, goal: Goal, ctx: GoalContext, controller: GoalController) -> None:
+        """The goal's start: the goal message, the workspace outline and the metadata of the run."""
+        self.log("/goal", goal.to_dict())
+        workspace = ctx.endpoint.workspace
+        if workspace is not None:
+            self.log("/workspace", [list(v) for v in workspace.vertices])
+        for name, values in run_metadata(goal, ctx, controller, workspace).items():
+            self.metadata(name, values)
 
     def release(self) -> None:
-        """Drop the collected messages and paths (after the record is written, or when it never will be)."""
-        self.messages = []
+        """Drop the paths and close ``run.mcap`` (without a result if :meth:`write` did not run); no wait."""
+        if self._writer is not None:
+            self._writer.abandon()
+        self._writer = None
+        self._closed = True
         self.actual_xy = []
         self.reference_xy = None
 
-    # -- writing (blocking: call in a worker thread) ----------------------------------------------
+    @property
+    def writing(self) -> bool:
+        """Whether ``run.mcap`` is open (a writer thread holds it and queued messages)."""
+        return self._writer is not None
+
+    def _open(self) -> RecordWriter | None:
+        if self._writer is None and not self._closed:
+            self._writer = RecordWriter(self.folder / "run.mcap", self.flush_s)
+            self._writer.start()
+        return self._writer
+
+    # -- the end (blocking: call in a worker thread) ----------------------------------------------
     def write(self, result: dict[str, Any]) -> Path:
+        """Close ``run.mcap`` with the result, then write ``result.json`` and ``path.png`` atomically."""
+        writer = self._open()
+        self._writer, self._closed = None, True
+        if writer is not None:
+            writer.finish(result, time.time_ns())
         self.folder.mkdir(parents=True, exist_ok=True)
-        self.log("/result", result)
-        atomic_write_bytes(self.folder / "run.mcap", self._mcap_bytes())
         atomic_write_bytes(self.folder / "result.json", json.dumps(result, indent=2).encode())
         if self.reference_xy is not None or self.actual_xy:
             atomic_write_bytes(self.folder / "path.png", self._plot_png(result))
         return self.folder
-
-    def _mcap_bytes(self) -> bytes:
-        from mcap.writer import Writer
-
-        buf = io.BytesIO()
-        writer = Writer(buf)
-        writer.start(profile="", library="unopush")
-        schema = writer.register_schema(name="unopush.json", encoding="jsonschema",
-                                        data=json.dumps({"type": "object"}).encode())
-        channels = {t: writer.register_channel(topic=t, message_encoding="json", schema_id=schema)
-                    for t in TOPICS}
-        for seq, (topic, t_ns, data) in enumerate(sorted(self.messages, key=lambda m: m[1])):
-            writer.add_message(channel_id=channels[topic], log_time=t_ns, publish_time=t_ns,
-                               data=json.dumps(data).encode(), sequence=seq)
-        writer.finish()
-        return buf.getvalue()
 
     def _plot_png(self, result: dict[str, Any]) -> bytes:
         import matplotlib
@@ -108,3 +146,50 @@ class RunRecord:
         fig.savefig(out, format="png", bbox_inches="tight")
         plt.close(fig)
         return out.getvalue()
+
+
+def dumps_values(values: dict[str, Any]) -> dict[str, str]:
+    """MCAP metadata values are strings: strings as they are, everything else as JSON."""
+    return {k: v if isinstance(v, str) else json.dumps(v, default=str) for k, v in values.items()}
+
+
+@functools.cache
+def versions() -> dict[str, str]:
+    """The versions a record is made with (looked up once per process)."""
+    out = {"unopush": __version__, "python": platform.python_version()}
+    for package in ("foxglove-sdk", "eclipse-zenoh", "numpy", "scipy", "scikit-learn", "pydantic"):
+        try:
+            out[package] = package_metadata.version(package)
+        except package_metadata.PackageNotFoundError:
+            out[package] = "not installed"
+    return out
+
+
+def _plain(value: Any) -> Any:
+    """A config dataclass as JSON-ready data (paths as strings)."""
+    return json.loads(json.dumps(dataclasses.asdict(value), default=str))
+
+
+def run_metadata(goal: Goal, ctx: GoalContext, controller: GoalController,
+                 workspace: Workspace | None) -> dict[str, dict[str, Any]]:
+    """The metadata records of a run: the goal, the versions, the service's configuration (without its
+    Zenoh section, which may hold credentials), the goal's controller and the endpoint."""
+    service = _plain(ctx.config)
+    service.pop("zenoh", None)
+    info = ctx.endpoint.info
+    return {
+        "goal": {"goal_id": goal.goal_id, "client_id": goal.client_id,
+                 "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "goal": goal.to_dict()},
+        "versions": versions(),
+        "service": {"prefix": ctx.config.prefix, "config": service},
+        "controller": {"seed": str(controller.seed), "config": _plain(controller.config)},
+        "endpoint": {"info": info.to_dict() if info is not None else None,
+                     "workspace": workspace.to_dict() if workspace is not None else None},
+    }
+
+
+def model_provenance(source: Any, name: str | None, models: Any) -> dict[str, Any]:
+    """The ``model`` metadata: where the goal's models came from (learned, stored or analytic) and their
+    own metadata (object, creation, pushes, source goal, ...)."""
+    return {"source": getattr(source, "source", ""), "name": name or "",
+            "metadata": getattr(models, "metadata", {}) or {}}

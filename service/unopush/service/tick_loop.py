@@ -77,6 +77,7 @@ class TickLoop:
                 ee = await self._tick_state(tick)
                 if ee is None:
                     raise SafetyStop("no end-effector state from the endpoint")
+                self.record.log("/ee_state", ee)
                 pusher = np.array(ee.position[:2])
                 if not fresh and self._blind_tick(stepper, pose, pusher) != "hold":
                     await self._back_off(tick)
@@ -197,12 +198,12 @@ class TickLoop:
             self.record.actual_xy.append((pose.x, pose.y))
             self._error_sum_m += float(out.error_m)
             self._error_n += 1
-        self.record.log("/object_pose", pose.to_dict())
+        self.record.log("/object_pose", pose)
         self.record.log("/command", {"tick": tick.index, "path": np.asarray(out.path).round(5).tolist(),
                                      "speed_mps": out.speed_mps, "phase": out.phase})
         fb = GoalFeedback(goal_id=self.goal_id, state=phase, tick=tick.index, pushes=out.pushes_done,
                           progress=float(out.progress), error_mm=float(out.error_m) * 1e3,
                           mae_mm=self._error_sum_m / max(self._error_n, 1) * 1e3, pose=[pose.x, pose.y, pose.theta],
                           compute_ms=self.compute_ms.last)
-        self.record.log("/feedback", fb.to_dict())
+        self.record.log("/feedback", fb)
         self.ctx.az.put(self.ctx.keys.goal_feedback(self.goal_id), fb.to_bytes())
