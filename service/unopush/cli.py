@@ -78,6 +78,11 @@ def _demo() -> Main:
     return main
 
 
+def _view() -> Main:
+    from unopush.view.cli import main
+    return main
+
+
 def _track() -> Main:
     from unopush.client.track import main
     return main
@@ -136,6 +141,7 @@ COMMANDS: dict[str, tuple[Callable[[], Main], str]] = {
     "serve": (_serve, "the control service (20 Hz loop, goals, model store)"),
     "up": (_up, "the whole stack as supervised children"),
     "demo": (_demo, "the embedded default: learn on X, track a circle with A"),
+    "view": (_view, "a Foxglove live view: WebSocket server streaming the run channels (127.0.0.1:8765)"),
     "track": (_track, "submit a tracking goal and wait for its result"),
     "learn": (_learn, "learn models on the object in front of the robot and save them"),
     "status": (_status, "print the status of the running processes"),

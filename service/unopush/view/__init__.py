@@ -1,0 +1,1 @@
+"""`unopush view`: a Foxglove live view of the running stack (``bridge``, ``cli``; docs/records.md)."""
