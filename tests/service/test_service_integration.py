@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from unopush.core.gp import PushModels
 from unopush.protocol import MAX_MESSAGE_BYTES
+from unopush.service.record_reader import read_record
 
 from tests.service.stack import AsyncGoalClient, ServiceStack, goal
 from tests.support.processes import BIN
@@ -87,6 +88,10 @@ def test_learned_model_tracks_a_circle_from_the_cli(stack, learned):
     assert result["pose_source"] == "truth"
     for name in ("run.mcap", "result.json", "path.png"):
         assert (Path(result["record"]) / name).exists(), name
+    record = read_record(Path(result["record"]) / "run.mcap")  # docs/records.md
+    assert record.complete and record.channels["/object/pose"][0] == "foxglove.PoseInFrame"
+    assert record.counts["/reference"] == 1 and record.counts["/goal"] == 1 and "model" in record.metadata
+    assert 0 < record.counts["/feedback"] == record.counts["/object/pose"] <= result["steps"]
 
 
 def test_status_cli_answers_with_every_component(stack):

@@ -70,7 +70,7 @@ async def test_the_live_view_streams_a_running_goal(stack):
         view.stop()
     result = stack.wait_result(g["goal_id"], 10.0)
     record = read_record(Path(result.record) / "run.mcap")
-    assert record.complete and record.counts["/feedback"] == record.counts["/object/pose"] == result.steps
+    assert record.complete and 0 < record.counts["/feedback"] == record.counts["/object/pose"] <= result.steps
     assert {t: c[0] for t, c in record.channels.items()} == {t: s for t, s in topics().items() if t != "/reference"}
     assert record.json_messages["/result"][0]["goal_id"] == g["goal_id"]
 

@@ -16,6 +16,7 @@ import dataclasses
 import functools
 import io
 import json
+import logging
 import platform
 import time
 from dataclasses import dataclass, field
@@ -35,6 +36,8 @@ if TYPE_CHECKING:
     from unopush.protocol import Goal
     from unopush.service.context import GoalContext
     from unopush.service.goal_config import GoalController
+
+log = logging.getLogger(__name__)
 
 TOPICS = tuple(HANDLERS)  # what RunRecord.log accepts
 
@@ -83,7 +86,12 @@ class RunRecord:
         workspace = ctx.endpoint.workspace
         if workspace is not None:
             self.log("/workspace", [list(v) for v in workspace.vertices])
-        for name, values in run_metadata(goal, ctx, controller, workspace).items():
+        try:
+            described = run_metadata(goal, ctx, controller, workspace)
+        except Exception:  # noqa: BLE001 - a record without metadata, not a goal without a record
+            log.exception("goal %s: the run record's metadata could not be built", self.goal_id)
+            return
+        for name, values in described.items():
             self.metadata(name, values)
 
     def release(self) -> None:
