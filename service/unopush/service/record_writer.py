@@ -19,6 +19,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+# imported with the service (not by the first goal's writer thread, which would hold the GIL for it mid-goal)
+import foxglove
+from foxglove.mcap import MCAPWriteOptions
+
+from unopush.service.record_channels import RunChannels
+
 log = logging.getLogger(__name__)
 
 FLUSH_S = 1.0      # the longest a message waits in memory before it is on disk
@@ -64,11 +70,6 @@ class RecordWriter(threading.Thread):
 
     # -- the thread -------------------------------------------------------------------------------
     def run(self) -> None:
-        import foxglove
-        from foxglove.mcap import MCAPWriteOptions
-
-        from unopush.service.record_channels import RunChannels
-
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             context = foxglove.Context()
