@@ -196,3 +196,14 @@ def test_an_unwritable_record_fails_the_write_and_keeps_nothing(tmp_path):
 def test_unknown_topics_are_refused(tmp_path):
     with pytest.raises(ValueError, match="/timing"):
         RunRecord("g1", tmp_path / "g1").log("/timing", {})
+
+
+def test_written_records_leave_no_channels_behind_in_the_sdk(tmp_path):
+    import foxglove.channel
+
+    before = len(foxglove.channel._channels_by_id)  # the SDK's registry of JSON channels, never emptied by itself
+    for goal_id in ("g1", "g2", "g3"):
+        record = RunRecord(goal_id, tmp_path / goal_id)
+        log_ticks(record, range(3))
+        record.write({"status": "succeeded"})
+    assert len(foxglove.channel._channels_by_id) == before

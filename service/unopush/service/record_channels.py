@@ -156,6 +156,16 @@ class RunChannels:
         self.object_path(t_ns)
         self.json["/result"].log(result, log_time=t_ns)
 
+    def close(self) -> None:
+        """Close every channel. foxglove-sdk keeps each JSON ``foxglove.Channel`` in a module-level
+        registry (by id) that closing does not empty: without dropping them there, every goal's
+        record would leave its JSON channels (and their schemas) in memory for good."""
+        registry = getattr(foxglove.channel, "_channels_by_id", {})
+        for channel in (self.object_pose, self.pusher_pose, self.tf, *self.scene.values(), *self.json.values()):
+            registry.pop(channel.id(), None)
+            channel.close()
+        self.paths = {}
+
     # -- helpers ----------------------------------------------------------------------------------
     def _pusher_transform(self, t_ns: int) -> FrameTransform:
         x, y, z = self._pusher_xyz

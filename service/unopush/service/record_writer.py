@@ -88,6 +88,10 @@ class RecordWriter(threading.Thread):
             self._drain()
         finally:
             try:
+                channels.close()
+            except Exception:  # noqa: BLE001 - the file must still be closed
+                log.exception("run record %s: closing its channels failed", self.path)
+            try:
                 writer.close()
             except Exception as exc:  # noqa: BLE001
                 self.error = self.error or exc
