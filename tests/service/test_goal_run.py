@@ -121,4 +121,5 @@ async def test_record_messages_are_released_after_the_record_is_written(tmp_path
     run.record.actual_xy.extend([(0.0, 0.0)] * 1000)
     result = await finish(run)
     assert (tmp_path / "runs" / "g1" / "run.mcap").stat().st_size > 0 and result.record == str(run.record.folder)
-    assert not run.record.writing and run.record.actual_xy == [] and run.record.reference_xy is None
+    assert run.record.messages == [] and run.record.actual_xy == [] and run.record.reference_xy is None
+    assert not run.record.writing

@@ -53,7 +53,7 @@ def test_release_drops_what_the_record_collected(tmp_path):
     record.actual_xy.append((0.0, 0.0))
     record.write({"status": "succeeded"})
     record.release()
-    assert (record.writing, record.actual_xy, record.reference_xy) == (False, [], None)
+    assert (record.messages, record.writing, record.actual_xy, record.reference_xy) == ([], False, [], None)
     assert (tmp_path / "g1" / "result.json").exists()
 
 
@@ -119,6 +119,8 @@ def test_a_written_record_has_foxglove_and_json_channels_metadata_and_every_mess
     assert (contents.counts["/goal"], contents.counts["/workspace"], contents.counts["/reference"],
             contents.counts["/result"]) == (1, 1, 1, 1)
     assert contents.counts["/object/path"] >= 1
+    # what the run plot reads, kept until the record is released: a few fields per message, not the messages
+    assert [m[2] for m in record.messages] == [{"object": ""}, {"state": "tracking"}] * 40
     assert contents.json_messages["/result"][0]["status"] == "succeeded"
     assert set(contents.metadata) == {"goal", "versions", "service", "controller", "endpoint", "model", "result"}
     assert contents.metadata["result"] == {"status": "succeeded", "complete": "true"}

@@ -27,12 +27,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from unopush import __version__
+from unopush.core.workspace import Workspace
 from unopush.errors import ProtocolError
 from unopush.service.model_store import atomic_write_bytes
 from unopush.service.record_writer import FLUSH_S, HANDLERS, RecordWriter
 
 if TYPE_CHECKING:
-    from unopush.core.workspace import Workspace
     from unopush.protocol import Goal
     from unopush.service.context import GoalContext
     from unopush.service.goal_config import GoalController
@@ -40,6 +40,8 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 TOPICS = tuple(HANDLERS)  # what RunRecord.log accepts
+# the fields of a topic's messages RunRecord keeps for the run plot (the time axis and the object's name)
+PLOT_FIELDS = {"/feedback": ("state",), "/object_pose": ("object",)}
 
 
 def run_folder(runs_dir: Path, goal_id: str) -> Path:
@@ -61,6 +63,10 @@ class RunRecord:
     folder: Path
     actual_xy: list[tuple[float, float]] = field(default_factory=list)   # for path.png
     reference_xy: np.ndarray | None = None
+    workspace: Workspace | None = None  # the endpoint's, for the run plot
+    # what the run plot reads of the messages (topic, log time ns, the fields in PLOT_FIELDS); the
+    # messages themselves go to run.mcap as they come
+    messages: list[tuple[str, int, dict[str, Any]]] = field(default_factory=list)
     flush_s: float = FLUSH_S   # the longest a logged message waits before it is in the file
     _writer: RecordWriter | None = field(default=None, repr=False)
     _closed: bool = field(default=False, repr=False)
@@ -71,8 +77,13 @@ class RunRecord:
         if topic not in HANDLERS:
             raise ValueError(f"unknown run record topic {topic!r} (have {', '.join(TOPICS)})")
         writer = self._open()
-        if writer is not None:
-            writer.put(topic, time.time_ns() if stamp_s is None else int(stamp_s * 1e9), data)
+        if writer is None:
+            return
+        t_ns = time.time_ns() if stamp_s is None else int(stamp_s * 1e9)
+        writer.put(topic, t_ns, data)
+        if topic in PLOT_FIELDS:
+            get = data.get if isinstance(data, dict) else lambda name: getattr(data, name, None)
+            self.messages.append((topic, t_ns, {name: get(name) for name in PLOT_FIELDS[topic]}))
 
     def metadata(self, name: str, values: dict[str, Any]) -> None:
         """An MCAP metadata record (values that are not strings are written as JSON)."""
@@ -100,6 +111,7 @@ class RunRecord:
             self._writer.abandon()
         self._writer = None
         self._closed = True
+        self.messages = []
         self.actual_xy = []
         self.reference_xy = None
 
