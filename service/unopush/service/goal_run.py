@@ -23,7 +23,8 @@ from unopush.protocol import Goal, GoalResult, clip
 from unopush.service.context import GoalContext
 from unopush.service.goal_config import goal_controller
 from unopush.service.models_phase import analytic_models, learn_models, load_models
-from unopush.service.records import RunRecord, model_provenance, run_folder
+from unopush.service.record_metadata import model_provenance
+from unopush.service.records import RunRecord, run_folder
 from unopush.service.references import build_reference, outside_workspace
 from unopush.service.reoptimiser import Reoptimiser
 from unopush.service.tick_loop import TickLoop
