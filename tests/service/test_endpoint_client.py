@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from unopush.core.workspace import Workspace
 from unopush.errors import TransportError
-from unopush.protocol import ComponentStatus, EeCommandReply, EndpointInfo, Keys, WorkspaceRegion
+from unopush.protocol import ComponentStatus, EeCommandReply, EndpointInfo, Keys, LeaseReply, WorkspaceRegion
 from unopush.service import endpoint as ep
 from unopush.transport.aio import Latest
 
@@ -72,6 +72,8 @@ async def test_latencies_are_bounded_and_the_recent_ones_come_in_order(client, f
 
 
 async def test_best_effort_failures_are_counted_not_raised(client, fake):
+    fake.replies["lease/acquire"] = LeaseReply(granted=True, holder="service", lease="ab" * 16).to_bytes()
+    await client.acquire()
     fake.replies["lease/release"] = TransportError("link down")
     await client.release()
     await client.stop()  # no reply: EndpointError inside, swallowed and counted
@@ -80,3 +82,13 @@ async def test_best_effort_failures_are_counted_not_raised(client, fake):
     fake.replies["status/endpoint"] = b"{not json"
     assert await client.refresh_status() is None
     assert dict(client.errors) == {"release": 1, "stop": 1, "retract": 1, "status": 1}
+
+
+async def test_after_a_release_the_client_sends_no_stop(client, fake):
+    fake.replies["lease/acquire"] = LeaseReply(granted=True, holder="service", lease="ab" * 16).to_bytes()
+    await client.acquire()
+    fake.replies["lease/release"] = LeaseReply(granted=False, reason="released").to_bytes()
+    await client.release()
+    fake.replies["ee/cmd"] = TransportError("must not be sent")
+    await client.stop()  # nothing of the robot is this client's: no command, no failure
+    assert dict(client.errors) == {}

@@ -105,9 +105,12 @@ class EndpointClient:
         """Best effort: a failure is logged and counted (the endpoint frees the lease when the token goes)."""
         try:
             req = LeaseRequest(client_id=self.client_id, lease=self._lease or None).to_bytes()
-            await self.az.get(self.keys.lease_release, req, timeout_s=1.0)
+            replies = await self.az.get(self.keys.lease_release, req, timeout_s=1.0)
         except Exception as exc:  # noqa: BLE001 - best effort, counted
             self._failed("release", exc)
+            return
+        if replies and decode(LeaseReply, replies[0]).reason == "released":
+            self._lease = ""  # nothing of the robot is this client's any more
 
     async def command(self, kind: str, points: Sequence[Sequence[float]] = (), speed_mps: float = 0.05,
                       tick: int | None = None) -> EeCommandReply:
@@ -129,7 +132,10 @@ class EndpointClient:
 
     async def stop(self) -> None:
         """Best effort: a stop must never raise while the service is already handling a fault; a
-        failure is logged and counted."""
+        failure is logged and counted. Without a lease there is nothing to stop: the endpoint stopped
+        the arm when the lease ended, and its guard would refuse the command anyway."""
+        if not self._lease:
+            return
         try:
             await self.command("stop", speed_mps=0.0)
         except Exception as exc:  # noqa: BLE001 - best effort, counted
