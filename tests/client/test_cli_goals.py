@@ -111,3 +111,27 @@ def test_status_reads_the_router_and_the_prefix_from_the_environment(stack):
     wrong = subprocess.run([str(BIN / "unopush"), "status", "--json", "--prefix", "uno/nobody"], capture_output=True,
                            text=True, timeout=60, env=env)
     assert wrong.returncode == 3  # the command line wins over UNOPUSH_PREFIX
+
+
+def test_feedback_streams_ndjson_on_stdout_with_the_result_last(stack):
+    stack.reset(pose=LEARN_POSE)
+    out = subprocess.run([str(BIN / "unopush"), "learn", "--pushes", "2", "--save-as", "cli-ndjson", "--feedback",
+                          *stack.common], capture_output=True, text=True, timeout=300, env=env_without_unopush())
+    assert out.returncode == 0, out
+    lines = [json.loads(line) for line in out.stdout.strip().splitlines()]
+    feedback, result = lines[:-1], lines[-1]
+    assert feedback and all(m["state"] == "exploring" and "tick" in m for m in feedback)
+    assert [m["tick"] for m in feedback] == sorted(m["tick"] for m in feedback)
+    assert result["status"] == "succeeded" and result["model"] == "cli-ndjson"
+
+
+def test_detach_prints_the_id_and_leaves_the_goal_running(stack):
+    stack.reset(pose=LEARN_POSE)
+    out = subprocess.run([str(BIN / "unopush"), "track", "circle", "--learn", str(LEARN_PUSHES), "--goal-id",
+                          "cli-detached", "--detach", *stack.common], capture_output=True, text=True, timeout=60,
+                         env=env_without_unopush())
+    assert out.returncode == 0 and out.stdout.strip() == "cli-detached", out
+    cancel = subprocess.run([str(BIN / "unopush"), "cancel", "cli-detached", *stack.common], capture_output=True,
+                            text=True, timeout=60, env=env_without_unopush())
+    assert cancel.returncode == 0, cancel  # it was still running
+    assert stack.wait_result("cli-detached", 30.0).status == "canceled"

@@ -6,7 +6,7 @@ from __future__ import annotations
 import io
 import json
 
-from unopush.client.progress import LINE_EVERY_S, ProgressPrinter
+from unopush.client.progress import LINE_EVERY_S, ProgressPrinter, timing_text
 from unopush.protocol import GoalFeedback
 
 RATE_HZ = 20.0
@@ -49,8 +49,9 @@ def test_a_log_gets_a_line_every_few_seconds_and_no_redraws():
     assert len(stream.getvalue()) < 2000          # was 48 KB of redraws for a 57 s learn
     exploring = [line for line in lines if line.startswith("exploring")]
     assert exploring and all("error" not in line for line in exploring)
-    assert exploring[-1].endswith("/10") and exploring[0] == "exploring  pushes 0/10"
+    assert "/10  " in exploring[-1] and exploring[0] == "exploring  pushes 0/10  0 s"
     assert any(line.startswith("tracking") and "error" in line for line in lines)
+    assert any("ETA" in line for line in exploring)  # elapsed time and the time left of the phase
 
 
 def test_a_terminal_is_redrawn_at_most_ten_times_a_second():
@@ -67,3 +68,17 @@ def test_json_lines_are_feedback_messages():
     messages = [json.loads(line) for line in stream.getvalue().splitlines()]
     assert messages and {m["state"] for m in messages} == {"exploring", "tracking"}
     assert all(m["goal_id"] == "g1" for m in messages)
+
+
+def test_ndjson_is_every_feedback_message_unthrottled():
+    stream, clock = io.StringIO(), FakeClock()
+    drive(ProgressPrinter(10, style="ndjson", stream=stream, clock=clock), clock, 5.0)
+    messages = [json.loads(line) for line in stream.getvalue().splitlines()]
+    assert [m["tick"] for m in messages] == list(range(int(5.0 * RATE_HZ)))
+
+
+def test_the_time_left_is_the_mean_rate_so_far():
+    assert timing_text(12.4, None) == "12 s"
+    assert timing_text(10.0, 0.01) == "10 s"        # too early to tell
+    assert timing_text(10.0, 0.25) == "10 s, ETA 30 s"
+    assert timing_text(40.0, 1.0) == "40 s"

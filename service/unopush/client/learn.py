@@ -7,7 +7,7 @@ from __future__ import annotations
 from unopush.client.common import EXIT_USAGE, Output, parser, run_client
 from unopush.client.goals import learning_goal
 from unopush.client.options import add_alias
-from unopush.client.run_goal import run_goal
+from unopush.client.run_goal import add_follow_options, follow_goal
 from unopush.errors import UnoPushError
 
 
@@ -21,12 +21,13 @@ def main(argv: list[str]) -> int:
     p.add_argument("--timeout-s", type=float, default=600.0, help="how long to wait for the result (default 600 s)")
     add_alias(p, "--timeout", dest="timeout_s", type=float)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    add_follow_options(p)
     args = p.parse_args(argv)
+    args.json = args.json or args.feedback  # the result and errors of an NDJSON stream are JSON too
     if not args.save_as:
         p.error("the following arguments are required: --save-as")
     try:
         goal = learning_goal(args.save_as, pushes=args.pushes, seed=args.seed, client_id="cli")
     except UnoPushError as exc:
         return Output(args.json).error(f"invalid goal: {exc}", "invalid", EXIT_USAGE)
-    return run_client(args, lambda client, out: run_goal(client, goal, out, timeout_s=args.timeout_s,
-                                                         quiet=args.quiet))
+    return run_client(args, lambda client, out: follow_goal(client, goal, out, args, args.timeout_s))

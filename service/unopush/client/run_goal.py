@@ -1,11 +1,15 @@
 """Running one goal from the command line (`track`, `learn`): submit, show feedback, print the result.
 
 Ctrl-C cancels the goal over ``goal/cancel``, waits briefly for its result and exits 130 without a
-traceback; a second Ctrl-C while cancelling exits at once.
+traceback; a second Ctrl-C while cancelling exits at once. ``--feedback`` streams every feedback
+message as one JSON line on stdout and the result (JSON) last; ``--detach`` sends the goal, prints its
+id and leaves it running.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import sys
 from typing import Any
 
@@ -18,9 +22,33 @@ from unopush.protocol import Goal, GoalResult
 CANCEL_WAIT_S = 15.0  # after Ctrl-C: how long to cancel and wait for the goal's result
 
 
-def run_goal(client: UnoPushClient, goal: Goal, out: Output, *, timeout_s: float, quiet: bool = False) -> int:
+def add_follow_options(p: argparse.ArgumentParser) -> None:
+    """``--feedback`` / ``--detach`` of the goal commands (``track``, ``learn``)."""
+    follow = p.add_mutually_exclusive_group()
+    follow.add_argument("--feedback", action="store_true",
+                        help="stream every feedback message as one JSON line on stdout (NDJSON), the result last")
+    follow.add_argument("--detach", action="store_true",
+                        help="send the goal, print its id and exit 0; it runs on (`unopush cancel ID` stops it)")
+
+
+def follow_goal(client: UnoPushClient, goal: Goal, out: Output, args: argparse.Namespace, timeout_s: float) -> int:
+    """Run ``goal`` as the options say: detached, streaming NDJSON feedback, or with progress."""
+    if getattr(args, "detach", False):
+        client.send(goal)  # GoalRejected if refused: the caller prints it
+        print(json.dumps({"goal_id": goal.goal_id, "status": "accepted"}) if out.as_json else goal.goal_id,
+              flush=True)
+        return EXIT_OK
+    return run_goal(client, goal, out, timeout_s=timeout_s, quiet=args.quiet,
+                    feedback=getattr(args, "feedback", False))
+
+
+def run_goal(client: UnoPushClient, goal: Goal, out: Output, *, timeout_s: float, quiet: bool = False,
+             feedback: bool = False) -> int:
     total = goal.models.pushes if goal.models.source == "learn" else None
-    progress = None if quiet else ProgressPrinter(total, "json" if out.as_json else "auto")
+    if feedback:
+        progress = ProgressPrinter(total, "ndjson", stream=sys.stdout)
+    else:
+        progress = None if quiet else ProgressPrinter(total, "json" if out.as_json else "auto")
     try:
         handle = client.submit(goal, progress)
         try:

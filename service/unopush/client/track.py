@@ -11,7 +11,7 @@ import argparse
 from unopush.client.common import EXIT_USAGE, Output, add_common, run_client
 from unopush.client.goals import tracking_goal
 from unopush.client.options import Parser, add_alias
-from unopush.client.run_goal import run_goal
+from unopush.client.run_goal import add_follow_options, follow_goal
 from unopush.core.trajectories import waypoint_rows_from_csv_text
 from unopush.errors import UnoPushError
 from unopush.protocol import Goal
@@ -66,6 +66,7 @@ def _add_goal_options(s: argparse.ArgumentParser) -> None:
     add_alias(s, "--timeout", dest="timeout_s", type=float)
     s.add_argument("--goal-id", default=None)
     s.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    add_follow_options(s)
 
 
 def reference_of(args: argparse.Namespace) -> dict:
@@ -89,9 +90,9 @@ def goal_from_args(args: argparse.Namespace) -> Goal:
 
 def main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
+    args.json = args.json or args.feedback  # the result and errors of an NDJSON stream are JSON too
     try:
         goal = goal_from_args(args)
     except (OSError, UnoPushError, ValueError) as exc:
         return Output(args.json).error(f"invalid goal: {exc}", "invalid", EXIT_USAGE)
-    return run_client(args, lambda client, out: run_goal(client, goal, out, timeout_s=args.timeout_s,
-                                                         quiet=args.quiet))
+    return run_client(args, lambda client, out: follow_goal(client, goal, out, args, args.timeout_s))
