@@ -42,7 +42,22 @@ class Sidecar:
                                     "top", "--tags", str(tags_file(tmp / "tags.json"))],
                                    name="uno-perception", ready_timeout_s=30).start()
         self.pub = self.session.declare_publisher(self.keys.camera_image("top"))
-        self.frames = self.status()["counters"]["frames_in"]
+        try:
+            self.frames = self._first_status()["counters"]["frames_in"]
+        except BaseException:
+            self.stop()  # never leave the sidecar behind
+            raise
+
+    def _first_status(self, timeout_s: float = 30.0) -> dict:
+        """The status once the sidecar answers it (a loaded machine may take a while after READY)."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                return self.status()
+            except AssertionError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.2)
 
     def status(self) -> dict:
         replies = [r.ok.payload.to_bytes() for r in self.session.get(self.keys.status("perception"), timeout=2.0)
