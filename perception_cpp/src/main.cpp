@@ -50,7 +50,8 @@ struct Options {
 
 void usage(FILE* f) {
   std::fprintf(f,
-               "usage: uno-perception [-e/--connect tcp/127.0.0.1:7447] [-c/--zenoh-config FILE.json5]\n"
+               "usage: uno-perception [-e/--connect tcp/127.0.0.1:7447]... [-l/--listen EP]... [-m/--mode client]\n"
+               "                      [-c/--zenoh-config FILE.json5] [--cfg KEY:VALUE]...\n"
                "                      [--prefix uno/panda] [--camera top]\n"
                "                      [--tags deploy/tags.json] [--decimate 2.0] [--threads 1] [--sharpening 0.25]\n"
                "                      [--min-margin 30] [--max-jump-mm 30] [--max-jump-deg 20] [--no-roi]\n"
@@ -81,6 +82,7 @@ bool parse_args(int argc, char** argv, Options& o) {
   o.transport.pythonpath = env && *env ? env : UNOP_SITE_PACKAGES;
   o.pipe.detector.threads = 1;
   read_environment(o.transport);
+  bool connect_given = false;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i], v;
     bool has_eq = false;
@@ -104,7 +106,19 @@ bool parse_args(int argc, char** argv, Options& o) {
     if (a == "--help" || a == "-h") {
       usage(stdout);
       std::exit(0);
-    } else if (a == "--connect" || a == "-e") o.transport.connect = val();
+    } else if (a == "--connect" || a == "-e") {  // repeatable, as zenoh's tools; the command line replaces
+      if (!connect_given) o.transport.connect.clear();  // UNOPUSH_CONNECT
+      connect_given = true;
+      o.transport.connect += (o.transport.connect.empty() ? "" : ",") + val();
+    } else if (a == "--listen" || a == "-l") {
+      o.transport.listen += (o.transport.listen.empty() ? "" : ",") + val();
+    } else if (a == "--mode" || a == "-m") {
+      o.transport.mode = val();
+      if (o.transport.mode != "peer" && o.transport.mode != "client" && o.transport.mode != "router")
+        throw std::invalid_argument("--mode: one of peer, client, router, not " + o.transport.mode);
+    } else if (a == "--cfg") {
+      o.transport.cfg.push_back(val());
+    }
     else if (a == "--zenoh-config" || a == "-c" || a == "--config") o.transport.config_file = val();
     else if (a == "--check-config") o.check_config = true;
     else if (a == "--prefix") o.transport.prefix = val();

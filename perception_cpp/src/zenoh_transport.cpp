@@ -61,18 +61,31 @@ py::object make_config(const py::object& zenoh, const TransportOptions& opt) {
     }
   };
   auto quoted = [&](const std::string& v) { return py::str(json.attr("dumps")(v)).cast<std::string>(); };
-  if (!file) {
+  if (!opt.mode.empty()) {
+    ins("mode", quoted(opt.mode));
+  } else if (!file) {
     ins("mode", "\"client\"");
+  }
+  if (!file) {
     ins("scouting/multicast/enabled", "false");
     ins("transport/link/tx/lease", std::to_string(opt.link_lease_ms));
   }
-  if (!opt.connect.empty() || !file) {
+  if (!opt.connect.empty() || (!file && opt.mode != "router")) {
     py::list endpoints = split_endpoints(opt.connect.empty() ? kDefaultEndpoint : opt.connect);
     ins("connect/endpoints", py::str(json.attr("dumps")(endpoints)).cast<std::string>());
   }
+  if (!opt.listen.empty())
+    ins("listen/endpoints", py::str(json.attr("dumps")(split_endpoints(opt.listen))).cast<std::string>());
   if (!opt.user.empty()) {
     ins("transport/auth/usrpwd/user", quoted(opt.user));
     ins("transport/auth/usrpwd/password", quoted(opt.password));
+  }
+  for (const std::string& item : opt.cfg) {  // as zenohd's --cfg: split at the first colon
+    const auto colon = item.find(':');
+    if (colon == std::string::npos || colon == 0)
+      throw std::runtime_error("--cfg " + item + ": expected KEY:VALUE, e.g. 'scouting/multicast/enabled:false'");
+    const std::string key = item.substr(0, colon);
+    ins(key.c_str(), item.substr(colon + 1));
   }
   return conf;
 }
@@ -84,8 +97,10 @@ std::string ZenohTransport::check(const TransportOptions& opt) {
   py::module_ zenoh = import_zenoh(opt.pythonpath);
   make_config(zenoh, opt);
   std::string who = opt.user.empty() ? std::string("no credentials of its own") : "user " + opt.user;
-  return "connect " + opt.describe() + ", " + who +
-         (opt.config_file.empty() ? std::string() : ", Zenoh config " + opt.config_file);
+  return "connect " + opt.describe() + (opt.listen.empty() ? std::string() : ", listen " + opt.listen) +
+         (opt.mode.empty() ? std::string() : ", mode " + opt.mode) + ", " + who +
+         (opt.config_file.empty() ? std::string() : ", Zenoh config " + opt.config_file) +
+         (opt.cfg.empty() ? std::string() : ", " + std::to_string(opt.cfg.size()) + " --cfg");
 }
 
 struct ZenohTransport::Impl {

@@ -14,6 +14,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace unop {
 
@@ -25,6 +26,9 @@ inline constexpr const char* kDefaultEndpoint = "tcp/127.0.0.1:7447";
 // go on top of it.
 struct TransportOptions {
   std::string connect;      // endpoints, ','-separated; empty: the config file's, else kDefaultEndpoint
+  std::string listen;       // endpoints to listen on, ','-separated (-l/--listen); empty: none
+  std::string mode;         // -m/--mode peer|client|router; empty: client (or the config file's)
+  std::vector<std::string> cfg;  // zenohd-style KEY:VALUE inserts (--cfg), JSON5 values, applied last
   std::string config_file;  // a Zenoh JSON5 config file (-c/--zenoh-config, ZENOH_CONFIG)
   std::string user;         // router credentials (UNOPUSH_ZENOH_USER / UNOPUSH_ZENOH_PASSWORD); empty: the
   std::string password;     // config file's, if any

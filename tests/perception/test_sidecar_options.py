@@ -52,3 +52,19 @@ def test_a_config_file_zenoh_refuses_is_a_usage_error(tmp_path):
     assert run.returncode == 2 and f"Zenoh config file {bad}" in run.stderr, run.stderr
     run = check("--zenoh-config", str(tmp_path / "missing.json5"))
     assert run.returncode == 2 and "missing.json5" in run.stderr, run.stderr
+
+
+def test_zenoh_tool_options_connect_repeated_listen_mode_and_cfg():
+    run = check("-e", "tcp/127.0.0.1:7001", "--connect", "tcp/127.0.0.1:7002", "-l", "tcp/127.0.0.1:7003",
+                "-m", "peer", "--cfg", "scouting/multicast/enabled:false", UNOPUSH_CONNECT="tcp/10.0.0.2:7447")
+    assert run.returncode == 0, run.stderr
+    assert ("connect tcp/127.0.0.1:7001,tcp/127.0.0.1:7002, listen tcp/127.0.0.1:7003, mode peer, "
+            "no credentials of its own, 1 --cfg") in run.stdout, run.stdout
+
+
+@pytest.mark.parametrize("args, needle", [(("--cfg", "no-colon"), "expected KEY:VALUE"),
+                                          (("--cfg", "mode:\"bogus\""), "Zenoh setting mode"),
+                                          (("-m", "server"), "--mode: one of peer, client, router")])
+def test_bad_zenoh_options_are_usage_errors(args, needle):
+    run = check(*args)
+    assert run.returncode == 2 and needle in run.stderr, run.stderr
