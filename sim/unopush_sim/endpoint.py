@@ -1,7 +1,8 @@
 """The simulator endpoint: the robot + camera + scene contract of UNO Push over Zenoh, backed by PyBullet.
 
-Threads: Zenoh callbacks only validate against plain Python state (the thread-safe
-:class:`~unopush.endpoint.guard.CommandGuard`) and enqueue;
+Threads: Zenoh callbacks only validate against plain Python state (the robot contract's
+:class:`~unopush.endpoint.contract_server.RobotContractServer`, shared with the Franka bridge, and its
+thread-safe :class:`~unopush.endpoint.guard.CommandGuard`) and enqueue;
 one physics thread owns the PyBullet client and does every step, render and publish.
 """
 
@@ -15,7 +16,9 @@ import time
 from typing import Any
 
 import zenoh
-from unopush.endpoint.guard import CommandGuard, GuardLimits
+from unopush import __version__ as VERSION  # one version for every process
+from unopush.endpoint.contract_server import RobotContractServer, query_payload
+from unopush.endpoint.guard import GuardLimits
 from unopush.endpoint.motion import Motion, command_timed_out
 from unopush.errors import ProtocolError, SpecError
 from unopush.protocol import (
@@ -23,7 +26,6 @@ from unopush.protocol import (
     Clock,
     ClockAck,
     ComponentStatus,
-    EeCommand,
     EeState,
     EndpointInfo,
     ImageHeader,
@@ -44,13 +46,9 @@ from unopush_sim.placement import placement_reason
 from unopush_sim.scene import Scene
 
 log = logging.getLogger("unopush_sim")
-VERSION = "0.1.0"
+
 STATUS_PERIOD_S = 1.0      # wall, status heartbeat and camera info
 WAIT_SLICE_S = 0.005       # wall, granularity of the lockstep wait
-
-
-def _payload(query: zenoh.Query) -> bytes:
-    return query.payload.to_bytes() if query.payload is not None else b""
 
 
 class SimEndpoint:
@@ -64,12 +62,13 @@ class SimEndpoint:
         self._stop = threading.Event()
         self._ack = threading.Condition()
         self._ack_tick = -1
-        self._cmds: queue.SimpleQueue = queue.SimpleQueue()
         self._resets: queue.SimpleQueue = queue.SimpleQueue()
-        # lease, seq and command checks (thread-safe, shared with the Franka bridge)
-        self.guard = CommandGuard(GuardLimits(workspace=cfg.scene.workspace, speed_limit_mps=cfg.speed_limit_mps,
-                                              max_path_length_m=cfg.max_path_length_m,
-                                              lease_token_grace_s=cfg.lease_token_grace_s))
+        # the robot contract's Zenoh side (lease, ee/cmd through the guard, state and status), shared
+        # with the Franka bridge
+        limits = GuardLimits(workspace=cfg.scene.workspace, speed_limit_mps=cfg.speed_limit_mps,
+                             max_path_length_m=cfg.max_path_length_m, lease_token_grace_s=cfg.lease_token_grace_s)
+        self.contract = RobotContractServer(self.keys, limits, lambda: self._status_bytes or self._status().to_bytes())
+        self.guard = self.contract.guard
         self.counters = {"ticks": 0, "frames": 0, "resets": 0, "steps": 0, "lockstep_timeouts": 0}
         self.timing: dict[str, float] = {}
         self._truth: TruthPose | None = None
@@ -92,21 +91,15 @@ class SimEndpoint:
         drop = zenoh.CongestionControl.DROP
         self.pub_image = s.declare_publisher(k.camera_image(self.cfg.scene.camera.name), congestion_control=drop)
         self.pub_info = s.declare_publisher(k.camera_info(self.cfg.scene.camera.name))
-        self.pub_state = s.declare_publisher(k.ee_state, congestion_control=drop)
         self.pub_truth = s.declare_publisher(k.sim_truth, congestion_control=drop)
         self.pub_pose = s.declare_publisher(k.object_pose, congestion_control=drop)
         self.pub_clock = s.declare_publisher(k.clock)
-        self.pub_status = s.declare_publisher(k.status("endpoint"))
         self._entities = [
-            s.declare_queryable(k.lease_acquire, self._on_acquire),
-            s.declare_queryable(k.lease_release, self._on_release),
-            s.declare_queryable(k.ee_cmd, self._on_cmd),
+            *self.contract.declare(s),
             s.declare_queryable(k.sim_reset, self._on_reset),
             s.declare_queryable(k.sim_truth, self._on_truth_query),
             s.declare_queryable(k.camera_info(self.cfg.scene.camera.name), self._on_info_query),
-            s.declare_queryable(k.status("endpoint"), self._on_status_query),
             s.declare_subscriber(k.clock_ack, self._on_ack),
-            s.liveliness().declare_subscriber(k.lease_tokens, self._on_token, history=True),
         ]
         self.thread = threading.Thread(target=self._physics_main, name="physics", daemon=True)
         self.thread.start()
@@ -114,7 +107,7 @@ class SimEndpoint:
             raise RuntimeError("physics thread did not start")
         if self._error is not None:
             raise self._error
-        self._tokens_alive = [s.liveliness().declare_token(k.alive("endpoint"))]
+        self._tokens_alive = [self.contract.declare_alive(s)]
         if self.cfg.camera:
             self._tokens_alive.append(s.liveliness().declare_token(k.alive("camera")))
 
@@ -135,26 +128,12 @@ class SimEndpoint:
 
     # -- Zenoh callbacks (never touch PyBullet) --------------------------------------------------------
 
-    def _on_acquire(self, query: zenoh.Query) -> None:
-        query.reply(query.key_expr, self.guard.acquire(_payload(query)).to_bytes())
-
-    def _on_release(self, query: zenoh.Query) -> None:
-        query.reply(query.key_expr, self.guard.release(_payload(query)).to_bytes())  # physics thread stops
-
-    def _on_token(self, sample: zenoh.Sample) -> None:
-        client = str(sample.key_expr).rsplit("/", 1)[-1]
-        self.guard.token(client, alive=sample.kind != zenoh.SampleKind.DELETE)
-
-    def _on_cmd(self, query: zenoh.Query) -> None:
-        reply = self.guard.check(_payload(query), on_accept=self._cmds.put)
-        query.reply(query.key_expr, reply.to_bytes())
-
     def _on_reset(self, query: zenoh.Query) -> None:
         """Validate a reset completely (message, spec, pose) before anything changes; the physics thread
         then builds the new object's shapes (a mesh PyBullet cannot load is refused there) and swaps
         it in only when they exist."""
         try:
-            req = decode(SimReset, _payload(query))
+            req = decode(SimReset, query_payload(query))
             if req.object is not None and req.spec is not None:
                 raise SpecError("give either object or spec, not both", "object")
             if req.spec is not None:
@@ -185,9 +164,6 @@ class SimEndpoint:
         info = self._camera_info
         if info is not None:
             query.reply(query.key_expr, info.to_bytes())
-
-    def _on_status_query(self, query: zenoh.Query) -> None:
-        query.reply(self.keys.status("endpoint"), self._status_bytes or self._status().to_bytes())
 
     def _on_ack(self, sample: zenoh.Sample) -> None:
         try:
@@ -234,22 +210,9 @@ class SimEndpoint:
         if seed is not None:
             self.seed = seed
         self.counters["resets"] += 1
-        self._drain_cmds()
+        self.contract.drop_commands_of()
         self._update_truth()
         self._publish_camera_info()
-
-    def _drain_cmds(self, of: set[str] | None = None) -> None:
-        """Drop queued commands (only those of the clients ``of``, if given: a new holder's stay)."""
-        keep = []
-        while True:
-            try:
-                cmd = self._cmds.get_nowait()
-            except queue.Empty:
-                break
-            if of is not None and cmd.client_id not in of:
-                keep.append(cmd)
-        for cmd in keep:
-            self._cmds.put(cmd)
 
     def _process_resets(self) -> bool:
         did = False
@@ -273,16 +236,12 @@ class SimEndpoint:
     def _check_lease(self) -> None:
         lost = self.guard.take_lease_lost()
         if lost:
-            self._drain_cmds(of=lost)
+            self.contract.drop_commands_of(lost)
             if self.motion.moving:
                 self.motion.stop("lease lost")
 
     def _apply_cmds(self) -> None:
-        while True:
-            try:
-                cmd: EeCommand = self._cmds.get_nowait()
-            except queue.Empty:
-                return
+        for cmd in self.contract.take_commands():
             self._last_accept_sim = self.scene.sim_time
             if cmd.kind == "path":
                 self.motion.path(cmd.points, cmd.speed_mps, cmd.seq)
@@ -429,7 +388,7 @@ class SimEndpoint:
                       velocity=[float(v) for v in vel], command_seq=m.command_seq, last_accepted_seq=g.last_seq,
                       last_accepted_sent_wall_s=g.last_sent_wall_s, status=status, reason=reason[:1000],
                       holder=g.holder, refusals=g.refusals)
-        self.pub_state.put(msg.to_bytes())
+        self.contract.publish_state(msg.to_bytes())
 
     def _publish_camera_info(self) -> None:
         cam = self.cfg.scene.camera
@@ -459,7 +418,7 @@ class SimEndpoint:
 
     def _heartbeat(self) -> None:
         self._status_bytes = self._status().to_bytes()
-        self.pub_status.put(self._status_bytes)
+        self.contract.publish_status(self._status_bytes)
         if self._camera_info is not None:
             self.pub_info.put(self._camera_info.to_bytes())
 

@@ -15,13 +15,14 @@ from dataclasses import dataclass, replace
 
 import zenoh
 
+from unopush import __version__ as VERSION  # one version for every process
 from unopush.camera.frames import CaptureError, Encoding, Frame, FrameSource, to_encoding
 from unopush.errors import ConfigError
 from unopush.protocol import JSON_ENCODING, CameraInfo, ComponentStatus, ImageHeader, Keys
 from unopush.transport.session import ZenohConfig, open_session
 
 log = logging.getLogger(__name__)
-VERSION = "0.1.0"
+
 STATUS_PERIOD_S = 1.0      # wall: status heartbeat and camera info
 RETRY_PERIOD_S = 0.5       # wall: after a failed capture
 REPLAY_WAIT_S = 2.0        # wall: longest wait of a replay for its first subscriber

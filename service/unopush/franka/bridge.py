@@ -1,9 +1,11 @@
 """The Franka bridge: the robot contract of UNO Push (``docs/protocol.md``) served over Zenoh for a real
 Franka arm through franky-control (libfranka).
 
-Threads: Zenoh callbacks only run the shared :class:`~unopush.endpoint.guard.CommandGuard` and
-enqueue accepted commands; ONE robot thread owns the ``franky.Robot`` and makes every franky call
-(connect, move, stop, recover, state reads) and publishes ``ee/state`` at ``state_hz``.
+Threads: Zenoh callbacks only run the robot contract's shared server
+(:class:`~unopush.endpoint.contract_server.RobotContractServer`: lease, the
+:class:`~unopush.endpoint.guard.CommandGuard`, status) and enqueue accepted commands; ONE robot
+thread owns the ``franky.Robot`` and makes every franky call (connect, move, stop, recover, state
+reads) and publishes ``ee/state`` at ``state_hz``.
 
 Motion: a ``path`` command drives the shared :class:`~unopush.endpoint.motion.Motion` reference
 along the polyline at ``speed_mps`` (table frame, fixed push height); every ``1/stream_hz`` the
@@ -25,15 +27,15 @@ from __future__ import annotations
 import logging
 import math
 import os
-import queue
 import threading
 import time
 from typing import Any
 
 import numpy as np
-import zenoh
 
-from unopush.endpoint.guard import CommandGuard, GuardLimits
+from unopush import __version__ as VERSION  # one version for every process
+from unopush.endpoint.contract_server import RobotContractServer
+from unopush.endpoint.guard import GuardLimits
 from unopush.endpoint.motion import Motion, command_timed_out
 from unopush.errors import EndpointError
 from unopush.franka.config import FrankaConfig
@@ -41,15 +43,11 @@ from unopush.protocol import ComponentStatus, EeCommand, EeState, EndpointInfo, 
 from unopush.transport.session import ZenohConfig, open_session
 
 log = logging.getLogger("unopush.franka")
-VERSION = "0.1.0"
+
 STATUS_PERIOD_S = 1.0
 CORNER_DEG = 20.0     # a turn sharper than this is a corner the arm must reach before heading on
 MAX_DT_PERIODS = 2.0  # the reference advances by at most this many cycle periods per cycle
 Z_SNAP_M = 0.001   # a measured tip this close to the push height counts as "at push height"
-
-
-def _payload(query: zenoh.Query) -> bytes:
-    return query.payload.to_bytes() if query.payload is not None else b""
 
 
 def _ahead(pos: np.ndarray, waypoints: list[np.ndarray], dist: float) -> np.ndarray:
@@ -77,10 +75,10 @@ class FrankaBridge:
         self.cfg = cfg
         self.keys = Keys(cfg.prefix)
         self.started = time.monotonic()
-        self.guard = CommandGuard(GuardLimits(workspace=cfg.workspace, speed_limit_mps=cfg.speed_limit_mps,
-                                              max_path_length_m=cfg.max_path_length_m,
-                                              lease_token_grace_s=cfg.lease_token_grace_s))
-        self._cmds: queue.SimpleQueue[EeCommand] = queue.SimpleQueue()
+        limits = GuardLimits(workspace=cfg.workspace, speed_limit_mps=cfg.speed_limit_mps,
+                             max_path_length_m=cfg.max_path_length_m, lease_token_grace_s=cfg.lease_token_grace_s)
+        self.contract = RobotContractServer(self.keys, limits, lambda: self._status_bytes or self._status().to_bytes())
+        self.guard = self.contract.guard
         self._stop = threading.Event()
         self._connected = threading.Event()
         self._first_attempt = threading.Event()
@@ -107,21 +105,13 @@ class FrankaBridge:
 
     def start(self) -> None:
         self.session = open_session(ZenohConfig(connect=self.cfg.connect))
-        k, s = self.keys, self.session
-        self.pub_state = s.declare_publisher(k.ee_state, congestion_control=zenoh.CongestionControl.DROP)
-        self.pub_status = s.declare_publisher(k.status("endpoint"))
-        self._entities = [
-            s.declare_queryable(k.lease_acquire, self._on_acquire),
-            s.declare_queryable(k.lease_release, self._on_release),
-            s.declare_queryable(k.ee_cmd, self._on_cmd),
-            s.declare_queryable(k.status("endpoint"), self._on_status_query),
-            s.liveliness().declare_subscriber(k.lease_tokens, self._on_token, history=True),
-        ]
+        s = self.session
+        self._entities = self.contract.declare(s)
         self.thread = threading.Thread(target=self._robot_main, name="robot", daemon=True)
         self.thread.start()
         self._first_attempt.wait(self.cfg.connect_timeout_s)
         self._connected.wait(self.cfg.connect_timeout_s)
-        self._alive = s.liveliness().declare_token(k.alive("endpoint"))
+        self._alive = self.contract.declare_alive(s)
 
     @property
     def connected(self) -> bool:
@@ -138,21 +128,6 @@ class FrankaBridge:
             pass
 
     # -- Zenoh callbacks (never touch franky) -----------------------------------------------------------
-
-    def _on_acquire(self, query: zenoh.Query) -> None:
-        query.reply(query.key_expr, self.guard.acquire(_payload(query)).to_bytes())
-
-    def _on_release(self, query: zenoh.Query) -> None:
-        query.reply(query.key_expr, self.guard.release(_payload(query)).to_bytes())
-
-    def _on_token(self, sample: zenoh.Sample) -> None:
-        self.guard.token(str(sample.key_expr).rsplit("/", 1)[-1], alive=sample.kind != zenoh.SampleKind.DELETE)
-
-    def _on_cmd(self, query: zenoh.Query) -> None:
-        query.reply(query.key_expr, self.guard.check(_payload(query), on_accept=self._cmds.put).to_bytes())
-
-    def _on_status_query(self, query: zenoh.Query) -> None:
-        query.reply(self.keys.status("endpoint"), self._status_bytes or self._status().to_bytes())
 
     # -- franky boundary (robot thread only) ----------------------------------------------------------
 
@@ -294,12 +269,7 @@ class FrankaBridge:
         self._drain()
 
     def _drain(self) -> list[EeCommand]:
-        out = []
-        while True:
-            try:
-                out.append(self._cmds.get_nowait())
-            except queue.Empty:
-                return out
+        return self.contract.take_commands()
 
     def _recover(self) -> None:
         self._call("recover_from_errors", self.robot.recover_from_errors)
@@ -312,9 +282,7 @@ class FrankaBridge:
         cfg, m = self.cfg, self.motion
         lost = self.guard.take_lease_lost()
         if lost:
-            for cmd in self._drain():
-                if cmd.client_id not in lost:  # a new holder's command queued meanwhile stays
-                    self._cmds.put(cmd)
+            self.contract.drop_commands_of(lost)  # a new holder's command queued meanwhile stays
             if m.moving or self._streaming:
                 self._halt("lease lost")
         for cmd in self._drain():
@@ -393,7 +361,7 @@ class FrankaBridge:
                       velocity=[float(v) for v in self._vel], command_seq=seq, last_accepted_seq=g.last_seq,
                       last_accepted_sent_wall_s=g.last_sent_wall_s, status=status, reason=reason[:1000],
                       holder=g.holder, refusals=g.refusals)
-        self.pub_state.put(msg.to_bytes())
+        self.contract.publish_state(msg.to_bytes())
 
     def info(self) -> EndpointInfo:
         """What a client needs to know about this endpoint (``ComponentStatus.endpoint``)."""
@@ -422,4 +390,4 @@ class FrankaBridge:
 
     def _heartbeat(self) -> None:
         self._status_bytes = self._status().to_bytes()
-        self.pub_status.put(self._status_bytes)
+        self.contract.publish_status(self._status_bytes)
