@@ -17,6 +17,7 @@ import zenoh
 
 from unopush import __version__ as VERSION  # one version for every process
 from unopush.camera.frames import CaptureError, Encoding, Frame, FrameSource, to_encoding
+from unopush.endpoint.presence import ComponentPresence
 from unopush.errors import ConfigError
 from unopush.protocol import JSON_ENCODING, CameraInfo, ComponentStatus, ImageHeader, Keys
 from unopush.transport.session import ZenohConfig, open_session
@@ -70,14 +71,14 @@ class CameraEndpoint:
         k, s, cam = self.keys, self.session, self.settings.camera
         self.pub_image = s.declare_publisher(k.camera_image(cam), congestion_control=zenoh.CongestionControl.DROP)
         self.pub_info = s.declare_publisher(k.camera_info(cam), encoding=JSON_ENCODING)
-        self.pub_status = s.declare_publisher(k.status(COMPONENT), encoding=JSON_ENCODING)
-        self._entities = [s.declare_queryable(k.camera_info(cam), self._on_info_query),
-                          s.declare_queryable(k.status(COMPONENT), self._on_status_query)]
+        # fresh status on query, not the last heartbeat's: the counters only grow and are copied whole
+        self.presence = ComponentPresence(k, COMPONENT, lambda: self.status().to_bytes(), JSON_ENCODING)
+        self._entities = [s.declare_queryable(k.camera_info(cam), self._on_info_query), *self.presence.declare(s)]
         self.state = "running"
         self._heartbeat()
         self.thread = threading.Thread(target=self._capture_main, name="capture", daemon=True)
         self.thread.start()
-        self._entities.append(s.liveliness().declare_token(k.alive(COMPONENT)))
+        self._entities.append(self.presence.declare_alive(s))
 
     def _read_first(self) -> Frame:
         frame = self.source.read()
@@ -109,10 +110,6 @@ class CameraEndpoint:
     def _on_info_query(self, query: zenoh.Query) -> None:
         if self.info is not None:
             query.reply(query.key_expr, self.info.to_bytes(), encoding=JSON_ENCODING)
-
-    def _on_status_query(self, query: zenoh.Query) -> None:
-        # fresh, not the last heartbeat's: the counters only grow and are copied whole
-        query.reply(self.keys.status(COMPONENT), self.status().to_bytes(), encoding=JSON_ENCODING)
 
     # -- the capture thread -----------------------------------------------------------------------
 
@@ -202,6 +199,6 @@ class CameraEndpoint:
                                        "camera_info": self.info_reason, "reason": self.reason})
 
     def _heartbeat(self) -> None:
-        self.pub_status.put(self.status().to_bytes())
+        self.presence.publish(self.status().to_bytes())
         if self.info is not None:
             self.pub_info.put(self.info.to_bytes())

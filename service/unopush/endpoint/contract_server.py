@@ -6,7 +6,8 @@ shared ``CommandGuard`` into a command queue, follows the holders' liveliness to
 ``status/endpoint`` and holds the ``alive/endpoint`` token. A backend only moves its robot: on its own
 thread it takes the queued commands (``take_commands``), asks the guard for lease losses
 (``drop_commands_of`` the clients that lost it) and hands its state and status to ``publish_state`` and
-``publish_status``. The Zenoh callbacks never touch the robot.
+``publish_status``. The Zenoh callbacks never touch the robot. Status and liveliness go through
+``ComponentPresence``, as the camera endpoint's do.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from collections.abc import Callable
 import zenoh
 
 from unopush.endpoint.guard import CommandGuard, GuardLimits
+from unopush.endpoint.presence import ComponentPresence
 from unopush.protocol import EeCommand, Keys
 
 
@@ -32,26 +34,24 @@ class RobotContractServer:
         self.keys = keys
         self.guard = CommandGuard(limits)
         self.commands: queue.SimpleQueue[EeCommand] = queue.SimpleQueue()
-        self._status = status
+        self.presence = ComponentPresence(keys, "endpoint", status)
         self._pub_state: zenoh.Publisher | None = None
-        self._pub_status: zenoh.Publisher | None = None
 
     def declare(self, session: zenoh.Session) -> list:
         """Declare the contract's publishers, queryables and token subscriber on ``session``; the
         entities to keep alive (the publishers are held here)."""
         k = self.keys
         self._pub_state = session.declare_publisher(k.ee_state, congestion_control=zenoh.CongestionControl.DROP)
-        self._pub_status = session.declare_publisher(k.status("endpoint"))
         return [
+            *self.presence.declare(session),
             session.declare_queryable(k.lease_acquire, self._on_acquire),
             session.declare_queryable(k.lease_release, self._on_release),
             session.declare_queryable(k.ee_cmd, self._on_cmd),
-            session.declare_queryable(k.status("endpoint"), self._on_status_query),
             session.liveliness().declare_subscriber(k.lease_tokens, self._on_token, history=True),
         ]
 
     def declare_alive(self, session: zenoh.Session) -> zenoh.LivelinessToken:
-        return session.liveliness().declare_token(self.keys.alive("endpoint"))
+        return self.presence.declare_alive(session)
 
     # -- the backend's side (its own thread) ------------------------------------------------------
 
@@ -59,7 +59,7 @@ class RobotContractServer:
         self._pub_state.put(payload)
 
     def publish_status(self, payload: bytes) -> None:
-        self._pub_status.put(payload)
+        self.presence.publish(payload)
 
     def take_commands(self) -> list[EeCommand]:
         """The accepted commands queued since the last call, in ``seq`` order."""
@@ -90,7 +90,3 @@ class RobotContractServer:
 
     def _on_cmd(self, query: zenoh.Query) -> None:
         query.reply(query.key_expr, self.guard.check(query_payload(query), on_accept=self.commands.put).to_bytes())
-
-    def _on_status_query(self, query: zenoh.Query) -> None:
-        # replied on the component's own key: the deploy ACL checks a reply against its key
-        query.reply(self.keys.status("endpoint"), self._status())
