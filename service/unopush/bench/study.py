@@ -64,10 +64,15 @@ def _synthetic_parser() -> argparse.ArgumentParser:
 
 
 def _usage() -> str:
-    return ("usage: unopush study {sim,synthetic} [options]\n\n"
-            "  sim        the transfer study on the PyBullet simulation, through the service\n"
-            "  synthetic  the closed-loop study on the synthetic push world (no processes)\n\n"
-            "unopush study <name> --help shows its options.")
+    from unopush.bench.study_defs import NOT_BUILT, STUDIES
+
+    names = ",".join(["sim", "synthetic", *STUDIES])
+    lines = [f"usage: unopush study {{{names}}} [options]", "",
+             "  sim         the transfer study on the PyBullet simulation, through the service",
+             "  synthetic   the closed-loop study on the synthetic push world (no processes)"]
+    lines += [f"  {s.name:<11} {s.summary}" for s in STUDIES.values()]
+    lines += ["", "not built: " + ", ".join(NOT_BUILT), "", "unopush study <name> --help shows its options."]
+    return "\n".join(lines)
 
 
 def main(argv: list[str]) -> int:
@@ -78,6 +83,12 @@ def main(argv: list[str]) -> int:
         from unopush.bench import study_sim
 
         return study_sim.main(argv[1:])
+    from unopush.bench.study_defs import STUDIES
+
+    if argv and argv[0] in STUDIES:
+        from unopush.bench import study_named
+
+        return study_named.main(argv[0], argv[1:])
     if not argv or argv[0] != "synthetic":
         print(_usage(), file=sys.stderr)
         return 2
