@@ -1,0 +1,50 @@
+"""`unopush study NAME`: the dispatcher, and one cheap end-to-end run of a tiny cell list (integration)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from unopush.bench import study
+from unopush.bench.study_cells import Cell, StackOptions
+from unopush.bench.study_defs import STUDIES
+
+
+def test_usage_lists_every_study_and_the_ones_not_built(capsys):
+    assert study.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert all(name in out for name in ["sim", "synthetic", *STUDIES, "clutter", "tool"])
+
+
+def test_an_unknown_study_exits_2():
+    proc = subprocess.run([sys.executable, "-m", "unopush.cli", "study", "clutter"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "usage: unopush study" in proc.stderr
+
+
+def test_a_named_studys_help_states_its_quick_cells(capsys):
+    with pytest.raises(SystemExit) as stop:
+        study.main(["mpc", "--help"])
+    assert stop.value.code == 0
+    out = capsys.readouterr().out
+    assert "(Q, L) = (0, 20), (50, 5), (50, 20)" in out and "--jobs" in out
+
+
+def test_generalise_without_objects_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as stop:
+        study.main(["generalise", "--quick"])
+    assert stop.value.code == 2
+
+
+@pytest.mark.integration
+def test_a_tiny_study_runs_through_the_stack_and_writes_its_files(tmp_path):
+    from unopush.bench.study_named import run_study, write_outputs
+
+    cell = Cell("A", 2, 5, 10, 5, {"kind": "circle", "radius_m": 0.05})  # N=3 loses A off the table
+    opts = StackOptions(store=tmp_path / "models", runs=tmp_path / "runs", timeout_s=120.0)
+    rows = run_study([cell], opts)
+    result = write_outputs(STUDIES["mpc"], rows, {"command": "test", "seeds": [0], "objects": ["A"]}, tmp_path)
+    assert rows[0]["status"] == "succeeded" and rows[0]["mae_mm"] is not None, rows[0].get("reason")
+    assert [(r["Q"], r["L"], r["runs"], r["completed"]) for r in result["table"]] == [(10, 5, 1, 1)]
+    for name in ("mpc.json", "mpc.md", "mpc.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert json.loads((tmp_path / "mpc.json").read_text())["rows"][0]["object"] == "A"
