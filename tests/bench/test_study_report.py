@@ -1,11 +1,13 @@
 """The named studies' tables, markdown and progress on fake rows (pure, no processes)."""
 
 import io
+import json
 
+import matplotlib.pyplot as plt
 from unopush.bench import study_report
 from unopush.bench.study_cells import Cell, cell_row
 from unopush.bench.study_defs import STUDIES
-from unopush.bench.study_named import Progress, split_cells
+from unopush.bench.study_named import Progress, split_cells, write_outputs
 
 
 def _row(obj, setting, n, mae, status="succeeded", seed=0):
@@ -82,3 +84,18 @@ def test_progress_prints_plain_lines_with_eta_when_not_a_terminal():
     lines = out.getvalue().splitlines()
     assert lines[0].startswith("1/3 runs, 10 s elapsed, ETA 20 s")
     assert lines[1].startswith("2/3 runs, 30 s elapsed, ETA 15 s") and "aborted" in lines[1]
+
+
+def test_outputs_of_fake_letter_rows_are_json_markdown_and_both_figures(tmp_path):
+    record = tmp_path / "runs" / "study-1"
+    record.mkdir(parents=True)
+    plt.imsave(record / "path.png", [[0.0, 1.0], [1.0, 0.0]])
+    rows = [cell_row(Cell("A", 2, 10, 50, 20, {"kind": "letter", "letter": x}), "A") for x in ("R", "I")]
+    rows[0].update(status="succeeded", mae_mm=3.0, record=str(record))
+    rows[1].update(status="aborted", mae_mm=None, reason="object left the workspace")
+    result = write_outputs(STUDIES["letters"], rows, {"command": "t", "seeds": [0], "objects": ["A"]}, tmp_path)
+    assert [(g["shape"], g["runs"], g["completed"]) for g in result["table"]] == [("R", 1, 1), ("I", 1, 0)]
+    assert json.loads((tmp_path / "letters.json").read_text())["table"] == result["table"]
+    assert "aborted (object left the workspace)" in (tmp_path / "letters.md").read_text()
+    for png in ("letters.png", "letters-paths.png"):
+        assert (tmp_path / png).read_bytes().startswith(b"\x89PNG")
