@@ -53,8 +53,9 @@ class Progress:
     def row(self, row: dict) -> None:
         with self.lock:
             self.done += 1
+            mae = "–" if row.get("mae_mm") is None else f"{row['mae_mm']:.2f}"
             text = f"{study_report.eta_text(self.done, self.total, self.clock() - self.start)}  " \
-                   f"[{row['object']} {row.get('status')} MAE {row.get('mae_mm')}]"
+                   f"[{row['object']} {row.get('status')} MAE {mae}]"
             end = "" if self.tty and self.done < self.total else "\n"
             print(("\r\033[K" if self.tty else "") + text, end=end, file=self.stream, flush=True)
 
