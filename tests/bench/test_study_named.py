@@ -35,6 +35,27 @@ def test_generalise_without_objects_is_a_usage_error(capsys):
     assert stop.value.code == 2
 
 
+def test_main_runs_the_quick_cells_of_one_seed_and_prints_the_json_last(monkeypatch, tmp_path, capsys):
+    from unopush.bench import study_named
+    from unopush.bench.study_cells import cell_row
+
+    seen = []
+
+    def fake_run(cells, opts, jobs):
+        seen.append((cells, opts, jobs))
+        return [cell_row(c, c.object) | {"status": "succeeded", "mae_mm": 5.0} for c in cells]
+
+    monkeypatch.setattr(study_named, "run_study", fake_run)
+    assert study.main(["mpc", "--quick", "--seeds", "3,4", "--objects", "B,C", "--out", str(tmp_path), "--json",
+                       "--jobs", "2"]) == 0
+    cells, opts, jobs = seen[0]
+    assert [(c.object, c.Q, c.L, c.seed) for c in cells] == [("B", 0, 20, 3), ("B", 50, 5, 3), ("B", 50, 20, 3)]
+    assert jobs == 2 and opts.runs == tmp_path / "runs"
+    result = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert result["seeds"] == [3] and [g["completed"] for g in result["table"]] == [1, 1, 1]
+    assert (tmp_path / "mpc.md").is_file()
+
+
 @pytest.mark.integration
 def test_a_tiny_study_runs_through_the_stack_and_writes_its_files(tmp_path):
     from unopush.bench.study_named import run_study, write_outputs
