@@ -93,6 +93,9 @@ class ExecutionConfig:
     hull_touches: int = 2
     # approach at travel speed until standoff_m outside the largest contact radius seen (deviation)
     fast_approach: bool = True
+    # with a hull: try the paper's smoothened start (Alg. 5, slide along the surface in contact) before a
+    # hull hop when the change of control allows it (deviation under test; False: hop first)
+    smoothed_before_hop: bool = False
 
     @cached_property
     def allowed_workspace(self) -> Workspace | None:
@@ -276,6 +279,8 @@ class PushExecutor:
         self.pose_before = pose.copy()
         self.last_unmoved_s = 0.0
         self.smoothed = self.hopped = False
+        if c.smoothed_before_hop and u_prev is not None and self._smoothed_start(pose, pusher, u_prev):
+            return True
         goal = self._hop_goal() if self._can_hop() else None
         if goal is not None and self.hop_contact_s is not None and self._continue_from(pose, pusher, goal):
             return True
@@ -284,17 +289,26 @@ class PushExecutor:
             self.hop_goal, self.hop_route, self.hop_ticks, self.hop_touches = goal, route, 0, 0
             self.phase, self.smoothed, self.hopped = "hop", True, True
             return True
-        r = float(np.hypot(*(pusher - pose[:2])))
-        p_body = smoothed_start(u_prev, self.u, r, c.virtual_radius_m, c.sigma) if u_prev is not None else None
-        if p_body is not None:
-            p_tab = body_to_table_point(pose, p_body)
-            if np.hypot(*(p_tab - pusher)) <= c.max_hop_m:
-                self._begin_line(pose, p_tab)
-                self.smoothed = True
-                return True
+        if u_prev is not None and self._smoothed_start(pose, pusher, u_prev):
+            return True
         self.phase = "reposition"
         self.reposition_ticks = 0
         return False
+
+    def _smoothed_start(self, pose: np.ndarray, pusher: np.ndarray, u_prev) -> bool:
+        """Alg. 5: begin the push line at P' (the pusher's distance, the new angle) when ``u`` is within
+        sigma of ``u_prev`` and P' within ``max_hop_m`` of the pusher."""
+        c = self.cfg
+        r = float(np.hypot(*(pusher - pose[:2])))
+        p_body = smoothed_start(u_prev, self.u, r, c.virtual_radius_m, c.sigma)
+        if p_body is None:
+            return False
+        p_tab = body_to_table_point(pose, p_body)
+        if np.hypot(*(p_tab - pusher)) > c.max_hop_m:
+            return False
+        self._begin_line(pose, p_tab)
+        self.smoothed = True
+        return True
 
     def _continue_from(self, pose: np.ndarray, pusher: np.ndarray, goal_body: np.ndarray) -> bool:
         """The pusher already lies on the new push line between the hop's goal and the expected
