@@ -219,12 +219,16 @@ class ControlService:
         compute = [m for g in self.goals.values() for m in g.loop.compute_ms.recent]
         ages = [m for g in self.goals.values() for m in g.loop.pose_age_ms.recent]
         latency = self.endpoint.recent_latencies(200)
+        tickers = [r.ticker for r in runs if r.ticker is not None]
+        late = [m for t in tickers if t.lateness_ms is not None for m in t.lateness_ms.recent]
         return ComponentStatus(
             component="service", state="running" if runs else "idle", version=__version__, pid=os.getpid(),
             uptime_s=time.monotonic() - self.started,
-            counters={**self.counters, **{f"endpoint_{k}_errors": v for k, v in self.endpoint.errors.items()}},
+            counters={**self.counters, **{f"endpoint_{k}_errors": v for k, v in self.endpoint.errors.items()},
+                      "tick_overruns": sum(t.overruns for t in tickers)},
             timing={"tick_compute_ms_p50": percentile(compute, 50), "tick_compute_ms_p99": percentile(compute, 99),
-                    "pose_age_ms_p50": percentile(ages, 50), "command_ms_p50": percentile(latency, 50)},
+                    "pose_age_ms_p50": percentile(ages, 50), "command_ms_p50": percentile(latency, 50),
+                    "tick_lateness_ms_p99": percentile(late, 99), "rss_mb": resident_mb()},
             detail={"active_goal": runs[0].goal.goal_id if runs else None,
                     "rollout_precision": runs[0].rollout_precision if runs else None,
                     "clock": self.config.loop.clock, "peers": dict(self.peers.alive),
@@ -258,3 +262,13 @@ class ControlService:
         if pending:
             await asyncio.wait(pending, timeout=5.0)
         await self.endpoint.stop()
+
+
+def resident_mb() -> float:
+    """This process's resident memory (MB, from /proc; 0 where there is none)."""
+    try:
+        with open("/proc/self/statm") as f:
+            pages = int(f.read().split()[1])
+    except (OSError, ValueError, IndexError):
+        return 0.0
+    return pages * os.sysconf("SC_PAGE_SIZE") / 1e6

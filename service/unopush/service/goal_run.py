@@ -55,6 +55,7 @@ class GoalRun:
         self.done = asyncio.Event()
         self.task: asyncio.Task | None = None
         self.started = time.monotonic()
+        self.ticker: Ticker | None = None  # the goal's pacing, for the service status (overruns, lateness)
         self.record = RunRecord(goal.goal_id, run_folder(ctx.config.runs_dir, goal.goal_id))
         self.controller = goal_controller(goal, ctx.config, ctx.endpoint.workspace)
         self.required_peers = ("endpoint",) + (("perception",) if ctx.peers.alive.get("perception") else ())
@@ -113,7 +114,7 @@ class GoalRun:
         try:
             rng = self.controller.rng()
             self.record.begin(goal, ctx, self.controller)
-            ticker = ctx.make_ticker()
+            ticker = self.ticker = ctx.make_ticker()
             await ctx.endpoint.acquire()
             models, model_name = await self._models(ticker, rng)
             self.record.metadata("model", model_provenance(goal.models, model_name, models))

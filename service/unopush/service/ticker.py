@@ -12,6 +12,7 @@ from typing import Protocol
 
 from unopush.errors import SafetyStop
 from unopush.protocol import Clock, ClockAck, Keys, decode
+from unopush.service.timing import TimingSeries
 from unopush.transport.aio import AsyncZenoh, Latest
 
 
@@ -23,6 +24,12 @@ class Tick:
 
 
 class Ticker(Protocol):
+    """``overruns``: ticks the loop came back too late for (a whole period behind its slot);
+    ``lateness_ms``: how late each tick woke after its slot (wall clock; None in lockstep)."""
+
+    overruns: int
+    lateness_ms: TimingSeries | None
+
     async def next(self) -> Tick: ...
     def done(self, tick: Tick) -> None: ...
 
@@ -34,12 +41,16 @@ class WallTicker:
         self.period = 1.0 / rate_hz
         self._next = time.monotonic()
         self._index = 0
+        self.overruns = 0
+        self.lateness_ms: TimingSeries | None = TimingSeries()
 
     async def next(self) -> Tick:
         now = time.monotonic()
         if self._next < now - self.period:
+            self.overruns += 1
             self._next = now  # fell behind: resynchronise instead of firing a burst
         await asyncio.sleep(max(0.0, self._next - now))
+        self.lateness_ms.add(max(time.monotonic() - self._next, 0.0) * 1e3)
         tick = Tick(self._index, self._next, lockstep=False)
         self._next += self.period
         self._index += 1
@@ -59,6 +70,8 @@ class LockstepTicker:
         self.clock = clock
         self.timeout_s = timeout_s
         self._last = -1
+        self.overruns = 0  # sim time waits for the loop: a lockstep tick is never late
+        self.lateness_ms: TimingSeries | None = None
 
     async def next(self) -> Tick:
         last = self._last
