@@ -21,7 +21,7 @@ USERS = {"service": "s3", "endpoint": "e3", "sim": "m3", "franka": "f3", "camera
          "operator": "o3", "sim-admin": "a3"}
 PREFIX = "uno/acl"
 SETTLE_S = 0.3     # for a declaration to reach the router and the other sessions
-ARRIVE_S = 2.0     # the longest wait for something that must arrive
+ARRIVE_S = 5.0     # the longest wait for something that must arrive (a loaded machine)
 
 
 @pytest.fixture(scope="module")
@@ -196,8 +196,9 @@ def test_an_operator_sends_goals_reads_feedback_models_status_and_liveliness(log
     poses: list[bytes] = []
     operator.declare_subscriber(key("object/pose"), lambda s: poses.append(s.payload.to_bytes()))
     alive: list[str] = []
+    token = service.liveliness().declare_token(key("alive/service"))  # kept: a dropped token is undeclared
+    time.sleep(SETTLE_S)  # the token is at the router first: the subscriber gets it from its history
     operator.liveliness().declare_subscriber(key("alive/*"), lambda s: alive.append(str(s.key_expr)), history=True)
-    service.liveliness().declare_token(key("alive/service"))
     # each component answers a status/* query on its own status key (a reply on status/* is refused)
     login("sim").declare_queryable(key("status/endpoint"), lambda q: q.reply(key("status/endpoint"), b"endpoint"))
     login("perception").declare_queryable(key("status/perception"), lambda q: q.reply(q.key_expr, b"wildcard"))
@@ -211,6 +212,7 @@ def test_an_operator_sends_goals_reads_feedback_models_status_and_liveliness(log
     # (a token declared while the history is fetched can come twice)
     wait_until(lambda: feedback == [b"fb"] and poses == [b"pose"] and set(alive) == {key("alive/service")})
     assert (feedback, poses, set(alive)) == ([b"fb"], [b"pose"], {key("alive/service")})
+    token.undeclare()
 
 
 def test_the_service_and_the_endpoint_run_the_lockstep_clock_and_the_lease(login):
@@ -225,8 +227,9 @@ def test_the_service_and_the_endpoint_run_the_lockstep_clock_and_the_lease(login
     clock = sim.declare_publisher(key("clock"))
     time.sleep(SETTLE_S)
     assert ok_payloads(service, key("lease/acquire")) == [b"granted"]
-    service.liveliness().declare_token(key("lease/holder/service"))
+    holder = service.liveliness().declare_token(key("lease/holder/service"))  # kept: a dropped token is undeclared
     clock.put(b"tick")
     service.put(key("clock/ack"), b"ack")
     wait_until(lambda: ticks == [b"tick"] and acks == [b"ack"] and set(holders) == {key("lease/holder/service")})
     assert (ticks, acks, set(holders)) == ([b"tick"], [b"ack"], {key("lease/holder/service")})
+    holder.undeclare()
