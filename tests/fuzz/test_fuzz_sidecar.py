@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 import pytest
+import zenoh
 from hypothesis import strategies as st
 from unopush.bench.perception import BINARY, SynthCamera, apriltag_texture, image_header, render_tag, tags_file
 from unopush.protocol import ComponentStatus, Keys, ObjectPose, decode
@@ -41,12 +42,21 @@ class Sidecar:
         self.proc = ManagedProcess([str(BINARY), "--connect", endpoint, "--prefix", self.keys.prefix, "--camera",
                                     "top", "--tags", str(tags_file(tmp / "tags.json"))],
                                    name="uno-perception", ready_timeout_s=30).start()
-        self.pub = self.session.declare_publisher(self.keys.camera_image("top"))
+        self.pub = self.session.declare_publisher(self.keys.camera_image("top"),
+                                                  congestion_control=zenoh.CongestionControl.BLOCK)
         try:
+            self._wait_matching()
             self.frames = self._first_status()["counters"]["frames_in"]
         except BaseException:
             self.stop()  # never leave the sidecar behind
             raise
+
+    def _wait_matching(self, timeout_s: float = 30.0) -> None:
+        """Until the sidecar's subscriber matches the publisher: a frame put before that is lost."""
+        deadline = time.monotonic() + timeout_s
+        while not self.pub.matching_status.matching:
+            assert time.monotonic() < deadline, "the sidecar's frame subscriber never matched"
+            time.sleep(0.02)
 
     def _first_status(self, timeout_s: float = 30.0) -> dict:
         """The status once the sidecar answers it (a loaded machine may take a while after READY)."""

@@ -61,6 +61,17 @@ def status(session: zenoh.Session, keys) -> dict:
     raise AssertionError("no status reply")
 
 
+def frame_publisher(session: zenoh.Session, keys, timeout_s: float = 10.0) -> zenoh.Publisher:
+    """A publisher of camera frames that blocks rather than drops, returned once the sidecar's
+    subscriber matches it: a frame put before the route exists is lost (seen in a fresh-clone run)."""
+    pub = session.declare_publisher(keys.camera_image("top"), congestion_control=zenoh.CongestionControl.BLOCK)
+    deadline = time.monotonic() + timeout_s
+    while not pub.matching_status.matching:
+        assert time.monotonic() < deadline, "the sidecar's frame subscriber never matched"
+        time.sleep(0.02)
+    return pub
+
+
 def put_frame(pub, seq: int, img: np.ndarray, encoding: str = "mono8") -> None:
     h, w = img.shape[:2]
     pub.put(img.tobytes(), attachment=json.dumps(image_header(seq, 10.0 + 0.05 * seq, w, h, encoding)).encode())
@@ -74,7 +85,7 @@ def test_pose_matches_known_pose(router_endpoint, session, keys, tmp_path):
     poses = Poses(session, keys.object_pose)
     session.put(keys.camera_info("top"), json.dumps(CAM.info()))
     with start_sidecar(router_endpoint, keys, tmp_path) as proc:
-        pub = session.declare_publisher(keys.camera_image("top"))
+        pub = frame_publisher(session, keys)
         truth = [(0.0, 0.0, 0.0), (0.05, -0.03, 1.0), (-0.07, 0.04, -2.5), (-0.06, 0.05, -2.45),
                  (-0.055, 0.055, -2.4)]
         deadline = time.monotonic() + 5
@@ -118,7 +129,7 @@ def test_garbage_frames_are_counted_and_survived(router_endpoint, session, keys,
     info = json.dumps(CAM.info()).encode()
     q = session.declare_queryable(keys.camera_info("top"), lambda query: query.reply(query.key_expr, info))
     with start_sidecar(router_endpoint, keys, tmp_path) as proc:
-        pub = session.declare_publisher(keys.camera_image("top"))
+        pub = frame_publisher(session, keys)
         w, h = CAM.width, CAM.height
         good = frame(0.01, 0.02, 0.3)
         hdr = image_header(1, 1.0, w, h)
@@ -162,7 +173,7 @@ def test_garbage_frames_are_counted_and_survived(router_endpoint, session, keys,
 def test_no_poses_without_camera_info(router_endpoint, session, keys, tmp_path):
     poses = Poses(session, keys.object_pose)
     with start_sidecar(router_endpoint, keys, tmp_path):
-        pub = session.declare_publisher(keys.camera_image("top"))
+        pub = frame_publisher(session, keys)
         img = frame(0.0, 0.0, 0.0)
         for seq in range(10):
             put_frame(pub, seq, img)
