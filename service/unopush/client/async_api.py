@@ -31,7 +31,7 @@ from typing import Any
 import zenoh
 
 from unopush.client.api import CANCEL_AND_WAIT_S, QUERY_TIMEOUT_S, UnoPushClient, as_goal
-from unopush.client.goal_handle import POLL_EVERY_S, FeedbackCallback
+from unopush.client.goal_handle import POLL_EVERY_S, FeedbackCallback, undeclare_all
 from unopush.client.goals import Reference, learning_goal, tracking_goal
 from unopush.errors import GoalTimeout, ProtocolError, TransportError, UnoPushError
 from unopush.protocol import (
@@ -87,11 +87,7 @@ class AsyncGoalHandle:
             self._loop.call_soon_threadsafe(self._on_service_gone)
 
     def unsubscribe(self) -> None:
-        for sub in self._subscribers:
-            try:
-                sub.undeclare()
-            except Exception:  # the session may be closed already; nothing is left to release then
-                pass
+        undeclare_all(self._subscribers)
         self._subscribers = []
 
     # -- event loop side ---------------------------------------------------------------------------

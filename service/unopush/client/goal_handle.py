@@ -95,11 +95,7 @@ class GoalHandle:
         return self.result
 
     def close(self) -> None:
-        for sub in self._subscribers:
-            try:
-                sub.undeclare()
-            except Exception:  # the session may be closed already; nothing is left to release then
-                pass
+        undeclare_all(self._subscribers)
         self._subscribers = []
 
     def __enter__(self) -> GoalHandle:
@@ -128,3 +124,13 @@ class GoalHandle:
             if "status" in json.loads(raw):
                 return decode(GoalResult, raw)
         return None
+
+
+def undeclare_all(entities) -> None:
+    """Undeclare Zenoh subscribers (best effort: the session may be closed already; nothing is left to
+    release then)."""
+    for entity in entities:
+        try:
+            entity.undeclare()
+        except Exception:  # noqa: BLE001 - see the docstring
+            pass
