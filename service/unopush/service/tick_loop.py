@@ -10,7 +10,8 @@ from __future__ import annotations
 import asyncio
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
+from typing import TypeVar
 
 import numpy as np
 
@@ -30,6 +31,10 @@ log = logging.getLogger(__name__)
 
 # a pusher this far above the endpoint's push height (m) is lifted
 LIFTED_TOL_M = 0.002
+# a lockstep tick's wait for its pose checks for lost peers this often (wall s)
+PEER_CHECK_S = 0.05
+
+T = TypeVar("T")
 
 
 class TickLoop:
@@ -128,8 +133,9 @@ class TickLoop:
         loop_cfg = self.ctx.config.loop
         poses = self.ctx.poses
         if tick.lockstep:
-            pose = await poses.wait_for(lambda p: p.stamp_s >= tick.time_s - 1e-6 and p.quality.ok,
-                                        loop_cfg.lockstep_pose_wait_s)
+            pose = await self._wait_watching_peers(
+                lambda: poses.wait_for(lambda p: p.stamp_s >= tick.time_s - 1e-6 and p.quality.ok, PEER_CHECK_S),
+                loop_cfg.lockstep_pose_wait_s)
             if pose is not None:
                 self.dropout.seen()
                 return pose, True
@@ -141,6 +147,21 @@ class TickLoop:
             age = "never" if current is None else f"{current.age_s:.2f} s ago"
             raise SafetyStop(f"object poses stale: last pose {age} (bound {loop_cfg.pose_stale_s} s)")
         return current.value, True
+
+    async def _wait_watching_peers(self, wait_slice: Callable[[], Awaitable[T | None]], timeout_s: float) -> T | None:
+        """``wait_slice()`` (a wait of at most PEER_CHECK_S) again until it gives a value or ``timeout_s`` is
+        over, checking the stop reason between slices: a lockstep tick waits up to seconds for its pose,
+        and a peer that died meanwhile (the sidecar killed) must stop the pusher at once, not after that."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            value = await wait_slice()
+            if value is not None:
+                return value
+            reason = self.stop_reason()
+            if reason:
+                raise SafetyStop(reason)
+            if time.monotonic() >= deadline:
+                return None
 
     def _blind_tick(self, stepper: Explorer | Tracker, last: ObjectPose, pusher: np.ndarray) -> str:
         """A lockstep tick without its pose: hold (tick on with the last pose), back off (the current
