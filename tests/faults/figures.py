@@ -5,10 +5,10 @@ JSON), so a run shows how far every reaction is from its limit, not only that it
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
+
+from unopush.service.model_store import atomic_write_bytes
 
 ENV_FILE = "UNOPUSH_FAULT_FIGURES"
 
@@ -43,16 +43,5 @@ def table_lines() -> list[str]:
 
 
 def write_json(path: Path) -> None:
-    """Atomically: a temp file in the same folder, fsync, rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    data = json.dumps({"faults": [asdict(f) | {"within": f.within} for f in RECORDED]}, indent=1).encode()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_bytes(path, json.dumps({"faults": [asdict(f) | {"within": f.within} for f in RECORDED]},
+                                        indent=1).encode())
