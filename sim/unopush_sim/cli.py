@@ -20,7 +20,9 @@ from unopush.transport.session import open_session, set_process_options
 
 from unopush_sim import spec as specs
 from unopush_sim.config import WORKSPACES, CameraConfig, SceneConfig, SimConfig
+from unopush_sim.obstacle_spec import parse_obstacle
 from unopush_sim.placement import placement_reason
+from unopush_sim.tool import parse_tool, tool_problem
 
 EXIT_OK, EXIT_REFUSED, EXIT_NO_SIM = 0, 1, 3
 QUERY_TIMEOUT_S = 10.0
@@ -62,6 +64,11 @@ def serve_parser() -> argparse.ArgumentParser:
     ap.add_argument("--workspace", choices=sorted(WORKSPACES), default="reach",
                     help="where the pusher may go: the polygon of the arm's measured reach (default) or the "
                     "former rectangle x in [-0.22, 0.18], y in [-0.30, 0.30] m")
+    ap.add_argument("--obstacle", action="append", default=[], metavar="SHAPE@X,Y,THETA",
+                    help="a loose obstacle (repeatable): box:SXxSYxSZ[:MASS_KG], cylinder:DxH[:MASS_KG] or an "
+                    "object name / spec file, at a pose in the table frame (m, m, rad); no tag, not tracked")
+    ap.add_argument("--tool", metavar="box:SXxSYxSZ|cylinder:DxH[@DX,DY,YAW]",
+                    help="a tool fixed at the pusher tip (m; placement in the table frame), unknown to the service")
     add_log_level(ap, "WARNING")
     ap.set_defaults(mode="lockstep")
     return ap
@@ -70,7 +77,9 @@ def serve_parser() -> argparse.ArgumentParser:
 def config_from_args(a: argparse.Namespace) -> SimConfig:
     d = SimConfig()
     cam = replace(CameraConfig(), width=a.camera_width, height=a.camera_height, encoding=a.encoding)
-    scene = replace(SceneConfig(), camera=cam, arm_visible=a.arm_visible, workspace=WORKSPACES[a.workspace])
+    scene = replace(SceneConfig(), camera=cam, arm_visible=a.arm_visible, workspace=WORKSPACES[a.workspace],
+                    obstacles=tuple(parse_obstacle(o) for o in a.obstacle),
+                    tool=parse_tool(a.tool) if a.tool else None)
     return replace(d, connect=",".join(zenoh_config(a).endpoints), prefix=prefix_of(a),
                    object=a.object_spec or a.object or d.object, pose=tuple(a.pose), seed=a.seed, mode=a.mode,
                    tick_s=a.tick_s,
@@ -91,7 +100,14 @@ def serve(argv: list[str]) -> int:
     except ConfigError as exc:
         print(f"unopush sim: invalid Zenoh configuration: {exc}", file=sys.stderr)
         return 2
-    cfg = config_from_args(a)
+    try:
+        cfg = config_from_args(a)
+    except SpecError as exc:
+        print(f"unopush sim: invalid --obstacle or --tool: {exc}", file=sys.stderr)
+        return 2
+    if cfg.scene.tool is not None and (why := tool_problem(cfg.scene.tool, cfg.scene.push_height_m)):
+        print(f"unopush sim: invalid --tool: {why}", file=sys.stderr)
+        return 2
     try:
         spec = specs.load_spec_file(a.object_spec) if a.object_spec else specs.resolve(cfg.object)
     except SpecError as exc:

@@ -4,11 +4,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from unopush.core.workspace import Workspace
 from unopush.endpoint.guard import DEFAULT_WORKSPACE
 from unopush.protocol import DEFAULT_PREFIX
 from unopush.transport.session import DEFAULT_ENDPOINT
+
+if TYPE_CHECKING:  # PyBullet-free here: the obstacle and tool modules are imported where they are built
+    from unopush_sim.obstacles import ObstacleSpec
+    from unopush_sim.tool import ToolSpec
 
 # The simulated Panda's reach as a convex polygon (table frame, m, counter-clockwise), from
 # `unopush bench reach` (tip walked by IK from home to within 1 mm at push and retract height; x on a
@@ -52,6 +57,8 @@ class SceneConfig:
     arm_visible: bool = False        # draw the Panda in the camera image (it can occlude the tag)
     workspace: Workspace = REACH_WORKSPACE  # where the pusher may go (table frame, m); WORKSPACES names the choices
     camera: CameraConfig = field(default_factory=CameraConfig)
+    obstacles: tuple[ObstacleSpec, ...] = ()   # loose bodies on the table (obstacles.py; --obstacle)
+    tool: ToolSpec | None = None     # held at the pusher tip (tool.py; --tool)
 
     @property
     def dt(self) -> float:

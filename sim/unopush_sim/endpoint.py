@@ -206,6 +206,8 @@ class SimEndpoint:
         self.motion = Motion(self.cfg.scene.push_height_m, self.cfg.scene.retract_m, home)
         sc.step()  # puts the pusher at home
         sc.set_object_pose(pose)
+        if sc.obstacles is not None:
+            sc.obstacles.reset()
         self.spec, self.pose = spec, pose
         if seed is not None:
             self.seed = seed
@@ -408,7 +410,12 @@ class SimEndpoint:
 
     def detail(self) -> dict[str, Any]:
         """The sim's own extras of its status: the scene it simulates."""
-        return {"object": self.spec.name, "tag_id": self.spec.tag.id, "camera": self.cfg.camera, "seed": self.seed}
+        detail = {"object": self.spec.name, "tag_id": self.spec.tag.id, "camera": self.cfg.camera, "seed": self.seed}
+        if self.scene is not None and self.scene.obstacles is not None:
+            detail["obstacles"] = self.scene.obstacles.summary()
+        if self.cfg.scene.tool is not None:
+            detail["tool"] = self.cfg.scene.tool.text
+        return detail
 
     def _status(self) -> ComponentStatus:
         return ComponentStatus(component="endpoint", state="running" if self._ready.is_set() else "starting",

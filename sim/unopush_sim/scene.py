@@ -20,7 +20,9 @@ from unopush.errors import SpecError
 
 from unopush_sim.config import CameraConfig, SceneConfig
 from unopush_sim.friction import friction_wrench, support_world
+from unopush_sim.obstacles import Obstacles
 from unopush_sim.spec import TAG_BORDER_CELLS, TAG_CELLS, ObjectSpec
+from unopush_sim.tool import free_pusher_shapes, urdf_elements
 
 TABLE_COLOR = (0.55, 0.55, 0.52, 1.0)
 PANDA_REST = (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785)
@@ -91,12 +93,13 @@ def _write_panda_urdf(cfg: SceneConfig, folder: Path) -> Path:
     # like the arm, the rod above its tip would hide tags from the top camera: with the arm hidden
     # only the lowest VISIBLE_TIP_M of the rod is drawn (the part that touches objects)
     seen = length if cfg.arm_visible else min(length, VISIBLE_TIP_M)
+    tool = urdf_elements(cfg.tool, length / 2) if cfg.tool is not None else ""
     extra = f"""
   <link name="pusher">
     <inertial><mass value="0.05"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
     <visual><origin xyz="0 0 {(length - seen) / 2}"/><geometry><cylinder radius="{r}" length="{seen}"/></geometry>
       <material name="pusher_grey"><color rgba="0.2 0.2 0.2 1"/></material></visual>
-    <collision><origin xyz="0 0 {length / 2}"/><geometry><sphere radius="{r}"/></geometry></collision>
+    <collision><origin xyz="0 0 {length / 2}"/><geometry><sphere radius="{r}"/></geometry></collision>{tool}
   </link>
   <joint name="pusher_joint" type="fixed"><parent link="panda_hand"/><child link="pusher"/>
     <origin xyz="0 0 {0.10 + length / 2}"/></joint>
@@ -133,6 +136,8 @@ class Scene:
         self._tip_target = self.home()
         self._tip_prev = self._tip_target.copy()
         self._build()
+        # created after the table and the pusher, so a scene without them has the same bodies as before
+        self.obstacles = Obstacles(self.cid, cfg.obstacles, self.dt) if cfg.obstacles else None
 
     def home(self) -> np.ndarray:
         """Where the pusher waits after start and reset: the workspace's -x edge, y = 0, lifted."""
@@ -201,10 +206,13 @@ class Scene:
     def _build_free_pusher(self) -> None:
         c = self.cid
         r, length = self.cfg.pusher_radius_m, self.cfg.pusher_length_m
-        col = p.createCollisionShape(p.GEOM_SPHERE, radius=r, collisionFramePosition=[0, 0, -length / 2],
-                                     physicsClientId=c)
-        vis = p.createVisualShape(p.GEOM_CYLINDER, radius=r, length=length, rgbaColor=[0.2, 0.2, 0.2, 1],
-                                  physicsClientId=c)
+        if self.cfg.tool is not None:
+            col, vis = free_pusher_shapes(p, c, self.cfg.tool, r, length)
+        else:
+            col = p.createCollisionShape(p.GEOM_SPHERE, radius=r, collisionFramePosition=[0, 0, -length / 2],
+                                         physicsClientId=c)
+            vis = p.createVisualShape(p.GEOM_CYLINDER, radius=r, length=length, rgbaColor=[0.2, 0.2, 0.2, 1],
+                                      physicsClientId=c)
         self.robot = p.createMultiBody(5.0, col, vis, [0, 0, length / 2], physicsClientId=c)
         self._zero_friction(self.robot, -1, lateral=1.0)
 
@@ -416,12 +424,16 @@ class Scene:
         self._tip_prev = self._tip_target.copy()
         if self.body is not None:
             self._apply_friction()
+        if self.obstacles is not None:
+            self.obstacles.apply_friction()
         p.stepSimulation(physicsClientId=self.cid)
         self.steps += 1
         pos = self._measure_tip()
         self._tip_vel = (pos - self._tip_meas) / self.dt
         self._tip_meas = pos
         self.sim_time = self.steps * self.dt
+        if self.obstacles is not None:
+            self.obstacles.after_step(self.body, self.sim_time)
 
     def _apply_friction(self) -> None:
         c = self.cid
