@@ -17,7 +17,7 @@ def test_usage_lists_every_study_and_the_ones_not_built(capsys):
 
 
 def test_an_unknown_study_exits_2():
-    proc = subprocess.run([sys.executable, "-m", "unopush.cli", "study", "clutter"], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "unopush.cli", "study", "nonesuch"], capture_output=True, text=True)
     assert proc.returncode == 2 and "usage: unopush study" in proc.stderr
 
 

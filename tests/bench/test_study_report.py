@@ -43,7 +43,7 @@ def test_markdown_puts_the_paper_beside_ours_and_lists_runs_not_completed():
     assert "| 2 | 10 | 3 | 1 | 5.00 | – | 5.00–5.00 | 5.53 |" in md
     assert "- B circle #2 N=10 Q=50 L=20 seed 0: aborted (lost the object)" in md
     assert "- C circle #2 N=10 Q=50 L=20 seed 0: failed" in md
-    assert "`clutter`" in md and "`tool`" in md
+    assert "Not built" not in md  # clutter and tool are built now
 
 
 def test_baseline_and_letters_group_by_shape():
@@ -62,7 +62,7 @@ def test_full_and_quick_cell_counts():
     objs = ["A", "B", "C", "D"]
     counts = {name: (len(s.cells(objs, [0, 1, 2])), len(s.quick(objs))) for name, s in STUDIES.items()}
     assert counts == {"settings": (192, 2), "mpc": (180, 3), "baseline": (24, 2), "letters": (48, 2),
-                      "generalise": (12, 2)}
+                      "generalise": (12, 2), "clutter": (12, 2), "tool": (36, 4)}
 
 
 def test_split_keeps_cells_of_one_learned_model_together_and_covers_every_cell():

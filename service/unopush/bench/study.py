@@ -71,7 +71,8 @@ def _usage() -> str:
              "  sim         the transfer study on the PyBullet simulation, through the service",
              "  synthetic   the closed-loop study on the synthetic push world (no processes)"]
     lines += [f"  {s.name:<11} {s.summary}" for s in STUDIES.values()]
-    lines += ["", "not built: " + ", ".join(NOT_BUILT), "", "unopush study <name> --help shows its options."]
+    lines += ["", "not built: " + ", ".join(NOT_BUILT)] if NOT_BUILT else []
+    lines += ["", "unopush study <name> --help shows its options."]
     return "\n".join(lines)
 
 

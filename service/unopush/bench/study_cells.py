@@ -31,12 +31,14 @@ class Cell:
     L: int
     reference: dict = field(default_factory=lambda: {"kind": "circle", "radius_m": 0.15})
     seed: int = 0
+    scene: tuple[str, ...] = ()      # extra `unopush sim` arguments (obstacles, a tool: study_scenes)
 
     def label(self) -> str:
         ref = self.reference
         shape = ref.get("letter") or ref.get("radius_m") or ref.get("side_m") or ""
+        scene = f" {' '.join(self.scene)}" if self.scene else ""
         return f"{Path(self.object).stem} #{self.setting} N={self.N} Q={self.Q} L={self.L} {ref['kind']} {shape} " \
-               f"seed {self.seed}"
+               f"seed {self.seed}{scene}"
 
 
 @dataclass
@@ -53,6 +55,10 @@ def cell_row(cell: Cell, label: str) -> dict:
     """The row's identifying columns: the cell with the object's name (a spec file's ``name``)."""
     row = asdict(cell)
     row["object"], row["object_arg"] = label, cell.object
+    if cell.scene:
+        row["scene"] = list(cell.scene)
+    else:
+        del row["scene"]  # the plain scene: the rows of the other studies as before
     return row
 
 
@@ -103,7 +109,13 @@ class CellRunner:
 def run_cells(cells: list[Cell], opts: StackOptions, on_row: Callable[[dict], None] = lambda row: None) -> list[dict]:
     """Start one lockstep stack (its own free router port), run ``cells`` in order, stop it; one row per cell.
 
-    A stack that fails to start or dies aborts the cells not yet run: they come back as ``aborted`` rows."""
+    A stack that fails to start or dies aborts the cells not yet run: they come back as ``aborted`` rows.
+    Cells with a ``scene`` (obstacles, a tool) go to ``study_scenes``: models learned on a plain stack,
+    then a stack per scene."""
+    if any(cell.scene for cell in cells):
+        from unopush.bench.study_scenes import run_scene_cells
+
+        return run_scene_cells(cells, opts, on_row)
     rows: list[dict] = []
     config = StackConfig(lockstep=True, object="X", perception=opts.perception, camera=opts.perception,
                          store_dir=opts.store, runs_dir=opts.runs)

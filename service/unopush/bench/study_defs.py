@@ -2,13 +2,14 @@
 
 Each study gives its full cell list, its ``--quick`` list (one seed, a few cells, ≤ 10 min here), the
 columns its table groups rows by (over objects and seeds) and the paper's value for a group, if any.
-``clutter`` and ``tool`` are not built (docs/studies.md).
+``clutter`` and ``tool`` run in a changed scene (a cell's ``scene``: extra ``unopush sim`` arguments,
+``unopush.bench.study_scenes``); they have no paper numbers.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from unopush.bench.study_cells import Cell
 
@@ -50,6 +51,9 @@ class Study:
     quick_text: str
     paper: Callable[[dict], float | None] = lambda key: None  # a group's key columns -> the paper's MAE
     default_objects: tuple[str, ...] = OBJECTS
+    place: Callable[[Cell], Cell] = lambda cell: cell      # a cell completed once its seed is known (its scene)
+    extra: Callable[[list[dict]], dict] | None = None      # a group's rows -> more table columns
+    run_columns: tuple[str, ...] = ()                      # a per-run table in the markdown with these columns
 
 
 def _settings_cells(objects, seeds):
@@ -73,6 +77,52 @@ def _letter_cells(objects, seeds):
 
 def _generalise_cells(objects, seeds):
     return [Cell(o, 2, 10, 50, 20, CIRCLE, seed) for seed in seeds for o in objects]
+
+
+# `tool`: the models learned with the bare rod, then tracked with these held at its tip (sim/unopush_sim/tool.py);
+# "" is the bare rod itself, for comparison
+TOOLS = ("", "box:0.04x0.02x0.03", "cylinder:0.03x0.03")
+QUICK_TOOLS = ("", "box:0.04x0.02x0.03")
+BARE_ROD = "rod (no tool)"
+CLUTTER_RUN_COLUMNS = ("object", "seed", "status", "mae_mm", "max_error_mm", "obstacles_touched", "obstacles_moved",
+                       "first_contact_s", "max_dev_after_contact_mm", "end_dev_mm", "recovered")
+
+
+def scene_label(scene) -> str:
+    """A table label of a cell's scene: the tool's text (the bare rod without one), or how many obstacles."""
+    scene = list(scene or ())
+    if "--tool" in scene:
+        return scene[scene.index("--tool") + 1]
+    n = scene.count("--obstacle")
+    return f"{n} obstacles" if n else BARE_ROD
+
+
+def _tool_cells(objects, seeds, tools=TOOLS):
+    return [Cell(o, 2, 10, 50, 20, CIRCLE, seed, ("--tool", t) if t else ()) for seed in seeds for t in tools
+            for o in objects]
+
+
+def _clutter_place(cell: Cell) -> Cell:
+    """The seed's obstacle layout on the cell's reference (study_scenes.clutter_scene)."""
+    from unopush.bench.study_scenes import clutter_scene
+
+    return replace(cell, scene=clutter_scene(cell.seed, cell.reference))
+
+
+def _mean(rows: list[dict], column: str) -> float | None:
+    values = [r[column] for r in rows if r.get(column) is not None]
+    return round(sum(values) / len(values), 3) if values else None
+
+
+def _clutter_extra(rows: list[dict]) -> dict:
+    return {"mean_max_error_mm": _mean(rows, "max_error_mm"),
+            "mean_max_dev_after_contact_mm": _mean(rows, "max_dev_after_contact_mm"),
+            "runs_with_contact": sum(bool(r.get("obstacles_touched")) for r in rows),
+            "recovered": sum(bool(r.get("recovered")) for r in rows)}
+
+
+def _tool_extra(rows: list[dict]) -> dict:
+    return {"mean_max_error_mm": _mean(rows, "max_error_mm")}
 
 
 STUDIES: dict[str, Study] = {s.name: s for s in (
@@ -99,8 +149,18 @@ STUDIES: dict[str, Study] = {s.name: s for s in (
           ("object",), _generalise_cells,
           lambda objs: [Cell(o, 2, 10, 50, 20, CIRCLE) for o in objs[:2]],
           "the first two objects given"),
+    Study("clutter", "setting #2 circle (N=10, Q=50, L=20), 4 loose obstacles: 2 on the path ahead, 2 beside it",
+          ("object",), _generalise_cells,
+          lambda objs: [Cell(o, 2, 10, 50, 20, CIRCLE) for o in objs[:2]],
+          "the first two objects (A, B), the layout of the first seed",
+          place=_clutter_place, extra=_clutter_extra, run_columns=CLUTTER_RUN_COLUMNS),
+    Study("tool", "setting #2 circle (N=10, Q=50, L=20) through a box or cylinder held at the rod's tip (unmodelled)",
+          ("tool", "object"), _tool_cells,
+          lambda objs: _tool_cells(objs[:2], [0], QUICK_TOOLS),
+          "the first two objects (A, B), the bare rod and the 4x2x3 cm box",
+          extra=_tool_extra, run_columns=("object", "tool", "status", "mae_mm", "max_error_mm", "steps")),
 )}
-NOT_BUILT = {"clutter": "loose obstacles on the path", "tool": "pushing through an unmodelled held object"}
+NOT_BUILT: dict[str, str] = {}
 
 
 def shape_of(reference: dict) -> str:

@@ -10,8 +10,7 @@ on X or on the target from N random pushes, the object reset to the same start p
 
 {quick}
 
-Not built: {not_built}.
-
+{not_built}
 Progress (runs done / total, ETA) goes to stderr. ``--out DIR`` (default runs/studies) receives
 ``NAME.json`` (rows and table), ``NAME.md`` (our table beside the paper's numbers) and ``NAME.png``
 (``letters`` also ``NAME-paths.png``, the runs' reference vs actual); every run's record stays under
@@ -29,6 +28,7 @@ import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 
 from unopush.bench import study_figures, study_report
@@ -39,7 +39,7 @@ from unopush.service.model_store import atomic_write_bytes
 __doc__ = __doc__.format(
     studies="\n".join(f"  {s.name:<11} {s.summary}" for s in STUDIES.values()),
     quick="\n".join(f"  {s.name:<11} {s.quick_text}" for s in STUDIES.values()),
-    not_built=", ".join(f"{k} ({v})" for k, v in NOT_BUILT.items()))
+    not_built="Not built: " + ", ".join(f"{k} ({v})" for k, v in NOT_BUILT.items()) + ".\n" if NOT_BUILT else "")
 
 
 class Progress:
@@ -141,7 +141,8 @@ def main(name: str, argv: list[str]) -> int:
     objects = _objects(a.objects) if a.objects else list(study.default_objects)
     seeds = a.seeds[:1] if a.quick else a.seeds
     cells = study.quick(objects) if a.quick else study.cells(objects, seeds)
-    cells = [Cell(c.object, c.setting, c.N, c.Q, c.L, c.reference, seeds[0]) for c in cells] if a.quick else cells
+    cells = [replace(c, seed=seeds[0]) for c in cells] if a.quick else cells
+    cells = [study.place(c) for c in cells]
     opts = StackOptions(perception=a.perception, store=a.out / "models", runs=a.out / "runs", timeout_s=a.timeout,
                         verbose=a.log_level in ("DEBUG", "INFO"))
     print(f"unopush study {name}: {len(cells)} runs on {min(a.jobs, len(cells))} stack(s)", file=sys.stderr)
