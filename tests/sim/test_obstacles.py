@@ -98,3 +98,15 @@ def test_the_same_push_without_obstacles_is_bit_for_bit_the_scene_of_before():
         finally:
             scene.close()
     assert runs[0] == runs[1] and runs[0][0] > 0.02
+
+
+def test_the_command_line_puts_obstacles_and_a_tool_into_the_scene_config():
+    from unopush_sim.cli import config_from_args, serve_parser
+
+    a = serve_parser().parse_args(["--obstacle", "box:0.04x0.04x0.04@0.1,0,0",
+                                   "--obstacle", "cylinder:0.03x0.04@0,0.2,0", "--tool", "box:0.04x0.02x0.03"])
+    scene = config_from_args(a).scene
+    assert [o.pose for o in scene.obstacles] == [(0.1, 0.0, 0.0), (0.0, 0.2, 0.0)]
+    assert scene.tool.size_m == (0.04, 0.02, 0.03)
+    plain = config_from_args(serve_parser().parse_args([])).scene
+    assert plain.obstacles == () and plain.tool is None and plain == SceneConfig()
