@@ -84,15 +84,6 @@ def tool_scene(tool: str) -> tuple[str, ...]:
     return ("--tool", tool)
 
 
-def scene_label(scene: tuple[str, ...] | list[str]) -> str:
-    """A table label: the tool's text, or how many obstacles."""
-    scene = list(scene)
-    if "--tool" in scene:
-        return scene[scene.index("--tool") + 1]
-    n = scene.count("--obstacle")
-    return f"{n} obstacles" if n else ""
-
-
 def path_distance_m(points_xy: np.ndarray, path_xy: np.ndarray) -> np.ndarray:
     """Each point's distance (m) to the polyline ``path_xy`` (its nearest segment)."""
     a, b = path_xy[:-1], path_xy[1:]
