@@ -62,3 +62,42 @@ def test_up_serves_and_sigint_leaves_nothing_behind(tmp_path):
         assert not [p for p in descendants if alive(p)], up.output()
     finally:
         up.stop()
+
+
+def _status(session, prefix: str, component: str) -> dict | None:
+    replies = [json.loads(r) for r in get_blocking(session, f"{prefix}/status/{component}", timeout_s=2.0)]
+    return replies[0] if replies else None
+
+
+def test_up_restarts_a_killed_sim_and_the_stack_serves_again(tmp_path):
+    endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
+    prefix = f"uno/up{uuid.uuid4().hex[:6]}"
+    up = ManagedProcess([str(BIN / "unopush"), "up", "--listen", endpoint, "--prefix", prefix, "--truth-as-pose",
+                         "--store", str(tmp_path / "models"), "--runs", str(tmp_path / "runs")],
+                        name="up", ready_timeout_s=120).start()
+    try:
+        session = open_session(ZenohConfig(connect=endpoint))
+        try:
+            old_sim = _status(session, prefix, "endpoint")["pid"]
+            os.kill(old_sim, signal.SIGKILL)
+            deadline, answer = time.monotonic() + 45, None
+            while time.monotonic() < deadline and not (answer and answer["pid"] != old_sim):
+                time.sleep(0.5)
+                answer = _status(session, prefix, "endpoint")
+            assert answer and answer["pid"] != old_sim, up.output()
+            assert _status(session, prefix, "service") is not None, up.output()
+        finally:
+            session.close()
+        assert up.alive, up.output()
+        log = up.output()
+        assert "sim exited with code -9; restart 1 of 5 in 1 s" in log, log
+        assert f"sim restarted (pid {answer['pid']})" in log, log
+        descendants = children_of(up.proc.pid)
+        os.kill(up.proc.pid, signal.SIGINT)
+        assert up.proc.wait(30) == 0, up.output()
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and any(alive(p) for p in descendants):
+            time.sleep(0.2)
+        assert not [p for p in descendants if alive(p)], up.output()
+    finally:
+        up.stop()

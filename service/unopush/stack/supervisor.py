@@ -5,7 +5,9 @@ wall-clock mode and poses come from the perception sidecar fed by a real camera 
 
 Each child runs in its own process group and prints ``READY ...`` when it serves; the supervisor
 starts them in dependency order (router → endpoint → perception → service), waits for each, and on
-stop sends SIGTERM to every group in reverse order (SIGKILL after a grace period).
+stop sends SIGTERM to every group in reverse order (SIGKILL after a grace period). With a
+``RestartPolicy`` that allows restarts, `unopush up` restarts a crashed child alone
+(:mod:`unopush.stack.restart`); by default nothing is restarted.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from pathlib import Path
 
 from unopush.errors import UnoPushError
 from unopush.paths import default_runs_dir, default_store_dir, user_path
+from unopush.stack.restart import RestartPolicy
 from unopush.stack.sidecar import find_perception_binary, missing_binary_message
 from unopush.tagmap import default_tag_map_path
 from unopush.transport.session import free_tcp_port
@@ -45,6 +48,7 @@ class StackConfig:
     franka_config: Path | None = None    # FrankaConfig JSON (docs/franka.md)
     service_config: Path | None = None   # ServiceConfig JSON for `unopush serve --config` (docs/service.md)
     ready_timeout_s: float = 90.0
+    restart: RestartPolicy = field(default_factory=RestartPolicy)  # default: no restarts (a crash is final)
 
 
 class Child:
@@ -72,14 +76,18 @@ class Child:
             if self.echo:
                 sys.stderr.write(f"[{self.name:<10}] {line}\n")
 
-    def wait_ready(self, timeout_s: float) -> None:
+    def wait_ready(self, timeout_s: float, stop: threading.Event | None = None) -> bool:
+        """True once the child printed READY; False as soon as ``stop`` is set (a signal to `up`)."""
         deadline = time.monotonic() + timeout_s
         while not self.ready.wait(0.1):
+            if stop is not None and stop.is_set():
+                return False
             if self.proc.poll() is not None:
                 tail = "\n".join(self.lines[-30:])
                 raise UnoPushError(f"{self.name} exited with code {self.proc.returncode}:\n{tail}")
             if time.monotonic() > deadline:
                 raise UnoPushError(f"{self.name} not ready after {timeout_s:.0f} s")
+        return True
 
     def terminate(self) -> None:
         if self.proc.poll() is None:
@@ -90,10 +98,15 @@ class Child:
 
     def kill(self) -> None:
         if self.proc.poll() is None:
-            try:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+            self.kill_group()
+
+    def kill_group(self) -> None:
+        """SIGKILL the child's process group even after the child itself is gone: helpers it
+        started are left in the group when it crashes."""
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
 
 
 class Stack:
@@ -163,6 +176,14 @@ class Stack:
         if not c.camera:
             sim.append("--no-camera")
         self._start("sim", sim + c.extra_sim_args)
+
+    def restart(self, old: Child) -> Child:
+        """Start a crashed child again with the same argv, in its place (the stop order stays the
+        dependency order); does not wait for its READY."""
+        old.kill_group()
+        fresh = Child(old.name, old.argv, self.echo)
+        self.children[self.children.index(old)] = fresh
+        return fresh
 
     def child(self, name: str) -> Child:
         return next(c for c in self.children if c.name == name)

@@ -3,21 +3,30 @@
 `unopush up --franka HOST [--franka-config FILE]`: the Franka bridge instead of the sim, the service in
 wall-clock mode, poses from the perception sidecar (required there: without it `up` stops with an error).
 The real camera endpoint (camera/<cam>/image + camera/<cam>/info, docs/protocol.md) is not started
-here: run it next to the stack. Relative paths are relative to the current directory."""
+here: run it next to the stack. Relative paths are relative to the current directory.
+
+A child that exits while `up` runs is restarted alone after a back-off (1 s, doubling up to 16 s; a
+child up for 60 s starts again at 1 s); after ``--max-restarts`` restarts of one child within 5 minutes
+(default 5; 0: the first exit stops the stack) its next exit stops the whole stack with exit code 1."""
 
 from __future__ import annotations
 
 import os
 import signal
 import threading
+from dataclasses import replace
 from pathlib import Path
 
 from unopush.client.options import ENV_CONNECT, ENV_PREFIX, Parser, prefix_of
 from unopush.errors import UnoPushError
 from unopush.paths import default_runs_dir, default_store_dir, user_path
 from unopush.protocol import DEFAULT_PREFIX
+from unopush.stack.restart import RestartPolicy, supervise
 from unopush.stack.supervisor import Stack, StackConfig
 from unopush.transport.session import DEFAULT_ENDPOINT
+
+UP_MAX_RESTARTS = 5
+UP_RESTARTS = RestartPolicy(max_restarts=UP_MAX_RESTARTS)  # what `up` uses; Stack alone restarts nothing
 
 
 def _path(value: str | None) -> Path | None:
@@ -45,7 +54,12 @@ def main(argv: list[str]) -> int:
                    "writes in the user config folder if it exists, else the shipped map)")
     p.add_argument("--store", help=f"directory of the model store (default {default_store_dir()})")
     p.add_argument("--runs", help=f"directory of run records (default {default_runs_dir()})")
+    p.add_argument("--max-restarts", type=int, default=UP_MAX_RESTARTS, metavar="N",
+                   help=f"restarts of one crashed child within {UP_RESTARTS.window_s:.0f} s before `up` stops the "
+                   f"stack (default {UP_MAX_RESTARTS}; 0: the first exit of a child stops it)")
     args = p.parse_args(argv)
+    if args.max_restarts < 0:
+        p.error("--max-restarts must be >= 0")
     if args.franka and (args.truth_as_pose or args.no_camera):
         p.error("--truth-as-pose and --no-camera are sim options: with --franka poses come from perception")
     listen = args.listen or os.environ.get(ENV_CONNECT) or DEFAULT_ENDPOINT
@@ -54,7 +68,8 @@ def main(argv: list[str]) -> int:
                          perception_binary=_path(args.perception_binary), tags_file=_path(args.tags),
                          store_dir=_path(args.store) or default_store_dir(),
                          runs_dir=_path(args.runs) or default_runs_dir(), franka_host=args.franka,
-                         franka_config=_path(args.franka_config))
+                         franka_config=_path(args.franka_config),
+                         restart=replace(UP_RESTARTS, max_restarts=args.max_restarts))
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
@@ -66,14 +81,9 @@ def main(argv: list[str]) -> int:
     try:
         stack.start()
         print(f"READY up {stack.endpoint} {config.prefix} (Ctrl-C stops everything)", flush=True)
-        while not stop.wait(0.5):
-            dead = [c.name for c in stack.children if c.proc.poll() is not None]
-            if dead:
-                print(f"unopush up: {', '.join(dead)} exited; stopping the stack", flush=True)
-                return 1
+        return supervise(stack, stop, lambda line: print(f"unopush up: {line}", flush=True))
     except UnoPushError as exc:
         print(f"unopush up: {exc}", flush=True)
         return 1
     finally:
         stack.stop()
-    return 0
