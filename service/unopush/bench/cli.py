@@ -20,6 +20,7 @@ BENCHES = {
     "sim": "unopush_sim.bench",
     "reach": "unopush_sim.reach",
     "perception": "unopush.bench.perception",
+    "soak": "unopush.bench.soak",
 }
 SUMMARY = {
     "mpc": "time mpc_control against the naive scikit-learn loop",
@@ -28,6 +29,7 @@ SUMMARY = {
     "sim": "physics, rendering and lockstep tick of the PyBullet endpoint",
     "reach": "the Panda's reachable pusher workspace on the table",
     "perception": "frame-to-pose latency of the C++ perception sidecar",
+    "soak": "back-to-back wall-clock goals with perception: memory growth, overruns, jitter",
 }
 
 
