@@ -3,9 +3,12 @@ window, the reset after a stable run, and no restarts at all by default."""
 
 from __future__ import annotations
 
+import sys
+import threading
+
 import pytest
-from unopush.stack.restart import RestartBudget, RestartPolicy
-from unopush.stack.supervisor import StackConfig
+from unopush.stack.restart import RestartBudget, RestartPolicy, supervise
+from unopush.stack.supervisor import Child, Stack, StackConfig
 
 POLICY = RestartPolicy(max_restarts=5, window_s=300.0, first_backoff_s=1.0, max_backoff_s=16.0, stable_after_s=60.0)
 
@@ -45,3 +48,18 @@ def test_a_policy_with_impossible_numbers_is_refused():
         RestartPolicy(max_restarts=-1)
     with pytest.raises(ValueError):
         RestartPolicy(first_backoff_s=4.0, max_backoff_s=2.0)
+
+
+def test_a_child_that_keeps_crashing_is_restarted_then_stops_the_stack():
+    fast = RestartPolicy(max_restarts=2, first_backoff_s=0.05, max_backoff_s=0.1)
+    stack = Stack(StackConfig(restart=fast, perception=False), echo=False)
+    crashy = [sys.executable, "-c", "print('READY crashy', flush=True); raise SystemExit(3)"]
+    stack.children.append(Child("crashy", crashy, echo=False))
+    lines: list[str] = []
+    try:
+        assert supervise(stack, threading.Event(), lines.append) == 1
+    finally:
+        stack.stop()
+    assert lines[0] == "crashy exited with code 3; restart 1 of 2 in 0.05 s"
+    assert "crashy exited with code 3; restart 2 of 2 in 0.1 s" in lines, lines
+    assert lines[-1] == "crashy exited with code 3 and kept crashing (2 restarts within 300 s); stopping the stack"

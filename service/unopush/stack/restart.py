@@ -84,7 +84,7 @@ def supervise(stack: Stack, stop: threading.Event, say: Callable[[str], None]) -
                         f"restarts within {policy.window_s:.0f} s); stopping the stack")
                 return 1
             say(f"{child.name} exited with code {code}; restart {len(budget.restarts)} of "
-                f"{policy.max_restarts} in {backoff:.0f} s")
+                f"{policy.max_restarts} in {backoff:g} s")
             if stop.wait(backoff) or not _restart(stack, child, stop, say):
                 return 0 if stop.is_set() else 1
             started[child.name] = time.monotonic()
