@@ -18,7 +18,9 @@ holds compute-time variation and transport); the resident memory of each child w
 
 The last stdout line is one JSON object ``{"bench": "soak", "minutes": ..., "goals": ..., "failed": ...,
 "overruns": ..., "jitter_p99_ms": ..., "jitter_max_ms": ..., "rss_mb": {...}, "rss_growth_pct": {...},
-...}``. Ctrl-C or SIGTERM stops the stack and still prints the JSON of what ran (``"interrupted": true``).
+...}``. Ctrl-C or SIGTERM cancels the running goal, stops the stack and still prints the JSON of the goals
+that ended (``"interrupted": true`` and the canceled ``interrupted_goal``, counted neither as run nor
+as failed).
 """
 
 from __future__ import annotations
@@ -155,6 +157,7 @@ class SoakRun:
     rss_first_goal: dict[str, float] = field(default_factory=dict)
     rss_end: dict[str, float] = field(default_factory=dict)
     interrupted: bool = False
+    interrupted_goal: str | None = None  # canceled by Ctrl-C/SIGTERM: counted neither as run nor as failed
     error: str | None = None
 
 
@@ -166,18 +169,20 @@ def _one_goal(client: Client, index: int, args, spec: dict, timing: Timing, run:
     from unopush.errors import GoalRejected
 
     goal = _goal(index, args.radius, spec)
-    run.goals += 1
     with StatusPoller(client, timing):
         try:
             handle = client.submit(goal, on_feedback=timing.on_feedback)
         except GoalRejected as exc:
+            run.goals += 1
             run.failures.append({"goal": goal["goal_id"], "reason": f"rejected ({exc.code}): {exc.reason}"})
             return
         try:
             result: GoalResult = handle.wait(GOAL_MAX_S + 60.0)
         except KeyboardInterrupt:
+            run.interrupted_goal = goal["goal_id"]
             handle.cancel_quietly(wait_s=5.0)
             raise
+    run.goals += 1
     if result.status != "succeeded":
         run.failures.append({"goal": goal["goal_id"], "reason": f"{result.status}: {result.reason}"})
     elif result.mae_mm is not None:
@@ -201,7 +206,7 @@ def _soak(stack: Stack, args, timing: Timing, run: SoakRun) -> None:
                 raise UnoPushError(f"{', '.join(dead)} exited during the soak")
             run.resets += _reset_if_drifted(client)
             _one_goal(client, run.goals, args, spec, timing, run)
-            if run.goals == 1:
+            if run.goals == 1 and not run.rss_first_goal:
                 run.rss_first_goal = _rss(stack)
 
 
@@ -237,7 +242,7 @@ def _report(args, soak: SoakRun, timing: Timing, wall_s: float) -> dict:
            "pose_source": "perception", "clock": "wall", "service_config": args.service_config,
            "camera_hz": args.camera_hz}
     if soak.interrupted:
-        out["interrupted"] = True
+        out.update(interrupted=True, interrupted_goal=soak.interrupted_goal)
     if soak.error is not None:
         out["error"] = soak.error
     return out
