@@ -166,7 +166,7 @@ def _rss(stack: Stack) -> dict[str, float]:
 
 
 def _one_goal(client: Client, index: int, args, spec: dict, timing: Timing, run: SoakRun) -> None:
-    from unopush.errors import GoalRejected
+    from unopush.errors import GoalRejected, GoalTimeout
 
     goal = _goal(index, args.radius, spec)
     with StatusPoller(client, timing):
@@ -178,6 +178,11 @@ def _one_goal(client: Client, index: int, args, spec: dict, timing: Timing, run:
             return
         try:
             result: GoalResult = handle.wait(GOAL_MAX_S + 60.0)
+        except GoalTimeout as exc:  # the service never settled it: a failure, and the next goal may still run
+            handle.cancel_quietly(wait_s=5.0)
+            run.goals += 1
+            run.failures.append({"goal": goal["goal_id"], "reason": str(exc)})
+            return
         except KeyboardInterrupt:
             run.interrupted_goal = goal["goal_id"]
             handle.cancel_quietly(wait_s=5.0)
