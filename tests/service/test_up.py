@@ -88,10 +88,14 @@ def test_up_restarts_a_killed_sim_and_the_stack_serves_again(tmp_path):
             assert _status(session, prefix, "service") is not None, up.output()
         finally:
             session.close()
+        restarted = f"sim restarted (pid {answer['pid']})"  # the new sim may serve before `up` reads its READY
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and restarted not in up.output():
+            time.sleep(0.2)
         assert up.alive, up.output()
         log = up.output()
         assert "sim exited with code -9; restart 1 of 5 in 1 s" in log, log
-        assert f"sim restarted (pid {answer['pid']})" in log, log
+        assert restarted in log, log
         descendants = children_of(up.proc.pid)
         os.kill(up.proc.pid, signal.SIGINT)
         assert up.proc.wait(30) == 0, up.output()
