@@ -3,6 +3,8 @@ bounded latency record and the counted failures of its best-effort calls."""
 
 from __future__ import annotations
 
+import asyncio
+
 import pytest
 from unopush.core.workspace import Workspace
 from unopush.errors import TransportError
@@ -31,6 +33,17 @@ class FakeZenoh:
         if isinstance(reply, Exception):
             raise reply
         return [] if reply is None else [reply]
+
+    def request(self, key, payload=None, timeout_s=2.0):
+        """``AsyncZenoh.request``: the reply comes on the loop's next turn; an exception is raised at once,
+        like the real one's."""
+        reply = self.replies.get(key.removeprefix(PREFIX + "/"))
+        if isinstance(reply, Exception):
+            raise reply
+        loop = asyncio.get_running_loop()
+        fut = loop.create_future()
+        loop.call_soon(fut.set_result, [] if reply is None else [reply])
+        return fut
 
 
 def status(ws: Workspace) -> ComponentStatus:

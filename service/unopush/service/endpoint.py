@@ -7,6 +7,7 @@ The same client talks to the PyBullet sim and to a real-robot bridge: both serve
 
 from __future__ import annotations
 
+import asyncio
 import itertools
 import logging
 import time
@@ -31,6 +32,38 @@ from unopush.transport.aio import AsyncZenoh, Latest
 log = logging.getLogger("unopush.service.endpoint")
 # command round trips kept for the timing statistics: a 600 s goal at 20 Hz (the default longest goal)
 LATENCY_WINDOW = 12_000
+
+
+class SentCommand:
+    """A command on its way: its reply is checked when :meth:`reply` is awaited, or (:meth:`check`)
+    once it has come."""
+
+    def __init__(self, seq: int, kind: str, replies: asyncio.Future[list[bytes]]):
+        self.seq = seq
+        self.kind = kind
+        self._replies = replies
+
+    @property
+    def answered(self) -> bool:
+        return self._replies.done()
+
+    async def reply(self) -> EeCommandReply:
+        return self._checked(await self._replies)
+
+    def check(self) -> EeCommandReply:
+        """The reply of an answered command (``answered``), checked like :meth:`reply`."""
+        return self._checked(self._replies.result())
+
+    def _checked(self, replies: list[bytes]) -> EeCommandReply:
+        if not replies:
+            raise EndpointError(f"the endpoint did not answer command {self.seq} ({self.kind})")
+        try:
+            reply = decode(EeCommandReply, replies[0])
+        except ProtocolError as exc:
+            raise EndpointError(f"bad reply to command {self.seq}: {exc}") from exc
+        if not reply.accepted:
+            raise EndpointError(f"command {self.seq} ({self.kind}) refused: {reply.reason}")
+        return reply
 
 
 class EndpointClient:
@@ -114,21 +147,19 @@ class EndpointClient:
 
     async def command(self, kind: str, points: Sequence[Sequence[float]] = (), speed_mps: float = 0.05,
                       tick: int | None = None) -> EeCommandReply:
+        """Send a command and wait for the endpoint's reply; a refusal or no reply raises EndpointError."""
+        return await self.send(kind, points, speed_mps, tick).reply()
+
+    def send(self, kind: str, points: Sequence[Sequence[float]] = (), speed_mps: float = 0.05,
+             tick: int | None = None) -> SentCommand:
+        """Send a command now (commands reach the endpoint in the order they are sent) without waiting."""
         cmd = EeCommand(seq=next(self._seq), client_id=self.client_id, lease=self._lease, kind=kind,
                         points=[[float(p[0]), float(p[1])] for p in points], speed_mps=speed_mps,
                         tick=tick, sent_wall_s=time.time())
         t0 = time.perf_counter()
-        replies = await self.az.get(self.keys.ee_cmd, cmd.to_bytes(), timeout_s=self.command_timeout_s)
-        self._latencies_ms.append((time.perf_counter() - t0) * 1e3)
-        if not replies:
-            raise EndpointError(f"the endpoint did not answer command {cmd.seq} ({kind})")
-        try:
-            reply = decode(EeCommandReply, replies[0])
-        except ProtocolError as exc:
-            raise EndpointError(f"bad reply to command {cmd.seq}: {exc}") from exc
-        if not reply.accepted:
-            raise EndpointError(f"command {cmd.seq} ({kind}) refused: {reply.reason}")
-        return reply
+        replies = self.az.request(self.keys.ee_cmd, cmd.to_bytes(), timeout_s=self.command_timeout_s)
+        replies.add_done_callback(lambda _: self._latencies_ms.append((time.perf_counter() - t0) * 1e3))
+        return SentCommand(cmd.seq, kind, replies)
 
     async def stop(self) -> None:
         """Best effort: a stop must never raise while the service is already handling a fault; a

@@ -20,6 +20,7 @@ from unopush.core.session import Explorer, TickInput, TickOutput, Tracker
 from unopush.core.workspace import clamp_to_workspace
 from unopush.errors import SafetyStop
 from unopush.protocol import EeState, GoalFeedback, ObjectPose
+from unopush.service.command_pipeline import CommandPipeline
 from unopush.service.context import GoalContext
 from unopush.service.pose_dropout import PoseDropout
 from unopush.service.records import RunRecord
@@ -45,6 +46,7 @@ class TickLoop:
         self.record = record
         self.kernel_precision = kernel_precision  # what the MPC is configured to run its rollouts in
         self.stop_reason = stop_reason            # why the goal must stop now, checked before every tick
+        self.commands = CommandPipeline(ctx.endpoint)
         self.ticks = 0
         self.first_tick_s: float | None = None    # time of the goal's first tick (sim time in lockstep)
         self.last_tick_s: float | None = None
@@ -70,6 +72,13 @@ class TickLoop:
                     reoptimiser: Reoptimiser | None = None) -> None:
         """Tick ``stepper`` until it is done; its failure, a stop reason or a safety rule raises
         ``SafetyStop``. ``phase`` ("exploring" or "tracking") is the goal state the feedback reports."""
+        try:
+            await self._drive(stepper, ticker, phase, reoptimiser)
+        finally:
+            self.commands.forget()
+
+    async def _drive(self, stepper: Explorer | Tracker, ticker: Ticker, phase: str,
+                     reoptimiser: Reoptimiser | None) -> None:
         ctx = self.ctx
         while True:
             reason = self.stop_reason()
@@ -99,7 +108,7 @@ class TickLoop:
                 if len(out.path) and out.speed_mps > 0:  # a zero-speed path means "hold": send nothing
                     path = self._descend_first(np.asarray(out.path, dtype=float), ee)
                     path = clamp_to_workspace(path, ctx.endpoint.workspace)
-                    await ctx.endpoint.command("path", path.tolist(), out.speed_mps, tick.index)
+                    await self.commands.path(path.tolist(), out.speed_mps, tick.index, tick.lockstep)
             finally:
                 ticker.done(tick)
             self.ticks += 1

@@ -169,6 +169,33 @@ class AsyncZenoh:
 
         return await asyncio.to_thread(run)
 
+    def request(self, key: str, payload: bytes | None = None, timeout_s: float = 2.0) -> asyncio.Future[list[bytes]]:
+        """Send a get now, from the calling (loop) thread, so requests leave in the order of the calls
+        (``get``'s worker threads do not promise that); the future gets every OK reply payload when the
+        query ends (all replies in, or the timeout)."""
+        fut: asyncio.Future[list[bytes]] = self.loop.create_future()
+        out: list[bytes] = []
+
+        def on_reply(reply: zenoh.Reply) -> None:
+            if reply.ok is not None:
+                out.append(reply.ok.payload.to_bytes())
+
+        def finish() -> None:
+            if not fut.done():
+                fut.set_result(out)
+
+        def on_done() -> None:
+            try:
+                self.loop.call_soon_threadsafe(finish)
+            except RuntimeError:  # the loop is closed: nobody waits any more
+                pass
+
+        try:
+            self.session.get(key, zenoh.handlers.Callback(on_reply, on_done), payload=payload, timeout=timeout_s)
+        except Exception as exc:
+            raise TransportError(f"get {key} failed: {exc}") from exc
+        return fut
+
     def put(self, key: str, payload: bytes) -> None:
         self.session.put(key, payload, encoding=JSON_ENCODING)
 
