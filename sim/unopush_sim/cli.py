@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -19,7 +20,7 @@ from unopush.protocol import Keys, SimReset, SimResetReply, TruthPose, decode
 from unopush.transport.session import open_session, set_process_options
 
 from unopush_sim import spec as specs
-from unopush_sim.config import WORKSPACES, CameraConfig, SceneConfig, SimConfig
+from unopush_sim.config import ENV_RENDERER, RENDERER_CHOICES, WORKSPACES, CameraConfig, SceneConfig, SimConfig
 from unopush_sim.placement import placement_reason
 
 EXIT_OK, EXIT_REFUSED, EXIT_NO_SIM = 0, 1, 3
@@ -53,6 +54,10 @@ def serve_parser() -> argparse.ArgumentParser:
     ap.add_argument("--camera-height", type=int, default=CameraConfig().height)
     ap.add_argument("--encoding", choices=["mono8", "rgb8"], default=CameraConfig().encoding)
     ap.add_argument("--no-camera", action="store_true", help="do not render (with --truth-as-pose for fast studies)")
+    ap.add_argument("--renderer", choices=RENDERER_CHOICES,
+                    default=os.environ.get(ENV_RENDERER) or SceneConfig().renderer,
+                    help="camera rasteriser: PyBullet's EGL plugin when it loads, else the CPU TinyRenderer (auto), "
+                    f"or either one forced (default %(default)s; the environment's {ENV_RENDERER} sets it)")
     ap.add_argument("--truth-as-pose", action="store_true",
                     help="debug: publish ground truth as ObjectPose(source=truth) at every frame time")
     ap.add_argument("--speed-limit-mps", type=float, default=d.speed_limit_mps)
@@ -70,7 +75,8 @@ def serve_parser() -> argparse.ArgumentParser:
 def config_from_args(a: argparse.Namespace) -> SimConfig:
     d = SimConfig()
     cam = replace(CameraConfig(), width=a.camera_width, height=a.camera_height, encoding=a.encoding)
-    scene = replace(SceneConfig(), camera=cam, arm_visible=a.arm_visible, workspace=WORKSPACES[a.workspace])
+    scene = replace(SceneConfig(), camera=cam, arm_visible=a.arm_visible, workspace=WORKSPACES[a.workspace],
+                    renderer=a.renderer)
     return replace(d, connect=",".join(zenoh_config(a).endpoints), prefix=prefix_of(a),
                    object=a.object_spec or a.object or d.object, pose=tuple(a.pose), seed=a.seed, mode=a.mode,
                    tick_s=a.tick_s,
@@ -85,6 +91,10 @@ def serve(argv: list[str]) -> int:
     logging.basicConfig(level=a.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s")
     if a.tick_s <= 0 or a.camera_width <= 0 or a.camera_height <= 0 or a.camera_hz <= 0:
         print("unopush sim: --tick-s, --camera-hz and the camera size must be positive", file=sys.stderr)
+        return 2
+    if a.renderer not in RENDERER_CHOICES:  # argparse does not check a default taken from the environment
+        print(f"unopush sim: {ENV_RENDERER}={a.renderer!r} is not one of {', '.join(RENDERER_CHOICES)}",
+              file=sys.stderr)
         return 2
     try:
         zenoh_config(a).to_zenoh()  # refuse bad Zenoh options before PyBullet starts

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal, get_args
 
 from unopush.core.workspace import Workspace
 from unopush.endpoint.guard import DEFAULT_WORKSPACE
@@ -23,6 +24,10 @@ REACH_WORKSPACE = Workspace.polygon([
 # the former default: the rectangle inside the reach (its +x edge from the |y| = 0.3 corners)
 RECTANGLE_WORKSPACE = DEFAULT_WORKSPACE
 WORKSPACES = {"reach": REACH_WORKSPACE, "rectangle": RECTANGLE_WORKSPACE}
+# the camera's rasteriser (render.py): the EGL plugin when it loads ("auto"), either one forced
+RendererChoice = Literal["auto", "egl", "tiny"]
+RENDERER_CHOICES: tuple[str, ...] = get_args(RendererChoice)
+ENV_RENDERER = "UNOPUSH_SIM_RENDERER"  # the default of `unopush sim --renderer` (e.g. for studies)
 
 
 @dataclass(frozen=True)
@@ -52,6 +57,7 @@ class SceneConfig:
     arm_visible: bool = False        # draw the Panda in the camera image (it can occlude the tag)
     workspace: Workspace = REACH_WORKSPACE  # where the pusher may go (table frame, m); WORKSPACES names the choices
     camera: CameraConfig = field(default_factory=CameraConfig)
+    renderer: RendererChoice = "auto"
 
     @property
     def dt(self) -> float:

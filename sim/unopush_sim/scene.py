@@ -20,6 +20,7 @@ from unopush.errors import SpecError
 
 from unopush_sim.config import CameraConfig, SceneConfig
 from unopush_sim.friction import friction_wrench, support_world
+from unopush_sim.render import close_renderer, grab, open_renderer, tag_quad_visual, write_tag_quad
 from unopush_sim.spec import TAG_BORDER_CELLS, TAG_CELLS, ObjectSpec
 
 TABLE_COLOR = (0.55, 0.55, 0.52, 1.0)
@@ -119,6 +120,11 @@ class Scene:
     def __init__(self, cfg: SceneConfig):
         self.cfg = cfg
         self.cid = p.connect(p.DIRECT)
+        try:
+            self.renderer = open_renderer(self.cid, cfg.renderer, cfg.camera)  # before the first body
+        except Exception:
+            p.disconnect(physicsClientId=self.cid)
+            raise
         self._tmp = tempfile.TemporaryDirectory(prefix="unopush_sim_")
         self.tmp = Path(self._tmp.name)
         self.dt = cfg.dt
@@ -214,6 +220,21 @@ class Scene:
             cv2.imwrite(str(path), tag_atlas(tag_id))
             self._textures[tag_id] = p.loadTexture(str(path), physicsClientId=self.cid)
         return self._textures[tag_id]
+
+    def _tag_body(self, spec: ObjectSpec) -> int:
+        """The tag: a thin textured plate (visual only), moved onto the object before each render. The
+        EGL renderer maps a box's texture by its vertex normals, not through the atlas: there the
+        plate is its top face alone, a UV-mapped quad (render.py)."""
+        c = self.cid
+        half = spec.tag.plate_m / 2
+        if self.renderer.name == "egl":
+            quad = write_tag_quad(self.tmp, spec.tag.id, apriltag_image(spec.tag.id))
+            return p.createMultiBody(0, -1, tag_quad_visual(c, quad, spec.tag.plate_m), [0, 0, -1], physicsClientId=c)
+        tvis = p.createVisualShape(p.GEOM_BOX, halfExtents=[half, half, 0.0005], physicsClientId=c)
+        body = p.createMultiBody(0, -1, tvis, [0, 0, -1], physicsClientId=c)
+        p.changeVisualShape(body, -1, textureUniqueId=self._texture(spec.tag.id), rgbaColor=[1, 1, 1, 1],
+                            physicsClientId=c)
+        return body
 
     def object_shapes(self, spec: ObjectSpec) -> ObjectShapes:
         """Create the collision and visual shapes of ``spec`` without touching the scene's bodies:
@@ -327,12 +348,7 @@ class Scene:
                          spinningFriction=spec.friction.spinning, rollingFriction=spec.friction.rolling,
                          physicsClientId=c)
         self._izz = float(p.getDynamicsInfo(self.body, -1, physicsClientId=c)[2][2])
-        # the tag: a thin textured plate (visual only), moved onto the object before each render
-        half = spec.tag.plate_m / 2
-        tvis = p.createVisualShape(p.GEOM_BOX, halfExtents=[half, half, 0.0005], physicsClientId=c)
-        self.tag_body = p.createMultiBody(0, -1, tvis, [0, 0, -1], physicsClientId=c)
-        p.changeVisualShape(self.tag_body, -1, textureUniqueId=self._texture(spec.tag.id),
-                            rgbaColor=[1, 1, 1, 1], physicsClientId=c)
+        self.tag_body = self._tag_body(spec)
         self.spec = spec
         self.set_object_pose(pose)
 
@@ -451,8 +467,8 @@ class Scene:
         eye = list(cam.eye_xyz)
         target = [eye[0], eye[1], 0.0]
         view = p.computeViewMatrix(eye, target, list(cam.up_xyz), physicsClientId=self.cid)
-        proj = p.computeProjectionMatrixFOV(cam.fov_deg, cam.width / cam.height, cam.near_m, cam.far_m,
-                                            physicsClientId=self.cid)
+        proj = p.computeProjectionMatrixFOV(cam.fov_deg, cam.width / cam.height, self.renderer.near_m(cam),
+                                            cam.far_m, physicsClientId=self.cid)
         return view, proj
 
     def camera_model(self, cam: CameraConfig) -> dict:
@@ -461,9 +477,8 @@ class Scene:
         f = (cam.height / 2) / math.tan(math.radians(cam.fov_deg) / 2)
         cv_from_world = np.diag([1.0, -1.0, -1.0, 1.0]) @ np.array(view).reshape(4, 4).T
         table_from_camera = np.linalg.inv(cv_from_world)
-        # PyBullet's image is shifted (+0.5, -0.5) px against cx = W/2 - 0.5, cy = H/2 - 0.5
-        return {"fx": f, "fy": f, "cx": cam.width / 2, "cy": cam.height / 2 - 1.0,
-                "table_from_camera": table_from_camera}
+        cx, cy = self.renderer.principal_point(cam)  # TinyRenderer's image is shifted half a pixel
+        return {"fx": f, "fy": f, "cx": cx, "cy": cy, "table_from_camera": table_from_camera}
 
     def place_tag(self) -> None:
         spec = self.spec
@@ -479,16 +494,14 @@ class Scene:
         if self.body is not None:
             self.place_tag()
         view, proj = self._camera_matrices(cam)
-        _, _, rgba, _, _ = p.getCameraImage(cam.width, cam.height, view, proj, shadow=0,
-                                            renderer=p.ER_TINY_RENDERER, flags=p.ER_NO_SEGMENTATION_MASK,
-                                            physicsClientId=self.cid)
-        img = np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)
+        img = grab(self.cid, self.renderer, cam, view, proj)
         if cam.encoding == "rgb8":
             return np.ascontiguousarray(img[:, :, :3])
         return cv2.cvtColor(img, cv2.COLOR_RGBA2GRAY)
 
     def close(self) -> None:
         try:
+            close_renderer(self.cid, self.renderer)
             p.disconnect(physicsClientId=self.cid)
         except p.error:
             pass
