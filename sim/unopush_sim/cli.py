@@ -75,8 +75,9 @@ def serve_parser() -> argparse.ArgumentParser:
 def config_from_args(a: argparse.Namespace) -> SimConfig:
     d = SimConfig()
     cam = replace(CameraConfig(), width=a.camera_width, height=a.camera_height, encoding=a.encoding)
+    # without frames no GL context: --no-camera keeps PyBullet's own renderer, which draws nothing then
     scene = replace(SceneConfig(), camera=cam, arm_visible=a.arm_visible, workspace=WORKSPACES[a.workspace],
-                    renderer=a.renderer)
+                    renderer="tiny" if a.no_camera else a.renderer)
     return replace(d, connect=",".join(zenoh_config(a).endpoints), prefix=prefix_of(a),
                    object=a.object_spec or a.object or d.object, pose=tuple(a.pose), seed=a.seed, mode=a.mode,
                    tick_s=a.tick_s,
