@@ -116,7 +116,12 @@ def serve(argv: list[str]) -> int:
 
     set_process_options(zenoh_config(a))  # the endpoint's session takes every Zenoh option given here
     ep = SimEndpoint(cfg, spec)
-    rc = serve_until_signal("sim", ep, f"READY sim {cfg.prefix}", lambda: ep.thread.is_alive())
+    try:
+        rc = serve_until_signal("sim", ep, f"READY sim {cfg.prefix}", lambda: ep.thread.is_alive())
+    except ConfigError as exc:  # --renderer egl where the plugin cannot load (raised by the physics thread)
+        ep.stop()
+        print(f"unopush sim: {exc}", file=sys.stderr)
+        return 2
     if rc != 0:
         return rc
     if ep._error is not None:
