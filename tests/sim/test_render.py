@@ -7,7 +7,9 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 import signal
+import subprocess
 import threading
 import time
 from dataclasses import replace
@@ -25,7 +27,7 @@ from unopush_sim import spec as specs
 from unopush_sim.config import CameraConfig, SceneConfig
 from unopush_sim.scene import Scene
 
-from tests.support.processes import REPO, ManagedProcess, unopush
+from tests.support.processes import BIN, REPO, ManagedProcess, unopush
 
 # The sidecar's poses from EGL frames against those from TinyRenderer frames of the same scenes. Each
 # renderer's per-frame error against the truth is 0.05-0.5 mm (rasterisation), so frame by frame they
@@ -200,6 +202,22 @@ def test_sim_on_egl_exits_cleanly_on_sigterm(router_endpoint, keys):
     time.sleep(1.0)  # rendering frames
     proc.signal(signal.SIGTERM)
     assert proc.proc.wait(20) == 0, proc.output()
+
+
+@pytest.mark.integration
+def test_sim_with_egl_forced_where_it_cannot_load_exits_2(router_endpoint, keys):
+    argv = [str(BIN / "unopush"), "sim", "--connect", router_endpoint, "--prefix", keys.prefix, "--renderer", "egl",
+            "--camera-width", "1280", "--camera-height", "960"]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert "unopush sim: renderer egl: 1280 x 960 exceeds" in done.stderr, done.stderr
+    assert "READY" not in done.stdout
+
+
+def test_an_unknown_renderer_in_the_environment_exits_2():
+    done = subprocess.run([str(BIN / "unopush"), "sim"], capture_output=True, text=True, timeout=60, cwd=REPO,
+                          env={**os.environ, "UNOPUSH_SIM_RENDERER": "vulkan"})
+    assert done.returncode == 2 and "UNOPUSH_SIM_RENDERER='vulkan'" in done.stderr, done.stderr
 
 
 # -- the sidecar on both renderers' frames -------------------------------------------------------------
