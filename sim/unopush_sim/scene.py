@@ -226,10 +226,10 @@ class Scene:
         EGL renderer maps a box's texture by its vertex normals, not through the atlas: there the
         plate is its top face alone, a UV-mapped quad (render.py)."""
         c = self.cid
-        half = spec.tag.plate_m / 2
         if self.renderer.name == "egl":
             quad = write_tag_quad(self.tmp, spec.tag.id, apriltag_image(spec.tag.id))
             return p.createMultiBody(0, -1, tag_quad_visual(c, quad, spec.tag.plate_m), [0, 0, -1], physicsClientId=c)
+        half = spec.tag.plate_m / 2
         tvis = p.createVisualShape(p.GEOM_BOX, halfExtents=[half, half, 0.0005], physicsClientId=c)
         body = p.createMultiBody(0, -1, tvis, [0, 0, -1], physicsClientId=c)
         p.changeVisualShape(body, -1, textureUniqueId=self._texture(spec.tag.id), rgbaColor=[1, 1, 1, 1],
@@ -502,6 +502,9 @@ class Scene:
     def close(self) -> None:
         try:
             close_renderer(self.cid, self.renderer)
+        except p.error:
+            pass
+        try:
             p.disconnect(physicsClientId=self.cid)
         except p.error:
             pass
