@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import importlib.util
 import logging
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -126,11 +127,36 @@ def close_renderer(cid: int, renderer: Renderer) -> None:
         p.unloadPlugin(renderer.plugin, physicsClientId=cid)
 
 
-def grab(cid: int, renderer: Renderer, cam: CameraConfig, view: list[float], proj: list[float]) -> np.ndarray:
-    """One RGBA frame, H x W x 4 uint8."""
-    _, _, rgba, _, _ = p.getCameraImage(cam.width, cam.height, view, proj, shadow=0,
-                                        renderer=renderer.pybullet_renderer, flags=p.ER_NO_SEGMENTATION_MASK,
-                                        physicsClientId=cid)
+def tag_texture_matrix(x: float, y: float, yaw: float, plate_m: float) -> list[float]:
+    """The projective-texture matrix (column-major) that maps a world point of the tag quad centred at
+    (x, y) with yaw ``yaw`` to its (u, v): the quad's own UV mapping (write_tag_quad), affine, w = 1."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    m = np.array([[c / plate_m, s / plate_m, 0.0, 0.5 - (c * x + s * y) / plate_m],
+                  [-s / plate_m, c / plate_m, 0.0, 0.5 - (-s * x + c * y) / plate_m],
+                  [0.0, 0.0, 0.0, 0.0],
+                  [0.0, 0.0, 0.0, 1.0]])
+    return [float(v) for v in m.T.ravel()]
+
+
+_IDENTITY = [float(v) for v in np.eye(4).ravel()]
+
+
+def grab(cid: int, renderer: Renderer, cam: CameraConfig, view: list[float], proj: list[float],
+         tag_texture: list[float] | None = None) -> np.ndarray:
+    """One RGBA frame, H x W x 4 uint8. EGL renders in its projective-texture mode: one pass, where
+    its default mode first draws a 4096 x 4096 shadow map (~13 ms of a 34 ms frame here); every
+    texture is then looked up through ``tag_texture`` (tag_texture_matrix) instead of the UVs, and the
+    tag is the scene's only textured shape (untextured ones sample a white texel anywhere)."""
+    if renderer.name != "egl":
+        _, _, rgba, _, _ = p.getCameraImage(cam.width, cam.height, view, proj, shadow=0,
+                                            renderer=renderer.pybullet_renderer, flags=p.ER_NO_SEGMENTATION_MASK,
+                                            physicsClientId=cid)
+    else:
+        _, _, rgba, _, _ = p.getCameraImage(cam.width, cam.height, view, proj, shadow=0,
+                                            renderer=renderer.pybullet_renderer,
+                                            flags=p.ER_NO_SEGMENTATION_MASK | p.ER_USE_PROJECTIVE_TEXTURE,
+                                            projectiveTextureView=_IDENTITY,
+                                            projectiveTextureProj=tag_texture or _IDENTITY, physicsClientId=cid)
     return np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)
 
 

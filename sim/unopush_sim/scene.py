@@ -18,9 +18,9 @@ import pybullet as p
 import pybullet_data
 from unopush.errors import SpecError
 
+from unopush_sim import render as raster
 from unopush_sim.config import CameraConfig, SceneConfig
 from unopush_sim.friction import friction_wrench, support_world
-from unopush_sim.render import close_renderer, grab, open_renderer, tag_quad_visual, write_tag_quad
 from unopush_sim.spec import TAG_BORDER_CELLS, TAG_CELLS, ObjectSpec
 
 TABLE_COLOR = (0.55, 0.55, 0.52, 1.0)
@@ -121,7 +121,7 @@ class Scene:
         self.cfg = cfg
         self.cid = p.connect(p.DIRECT)
         try:
-            self.renderer = open_renderer(self.cid, cfg.renderer, cfg.camera)  # before the first body
+            self.renderer = raster.open_renderer(self.cid, cfg.renderer, cfg.camera)  # before the first body
         except Exception:
             p.disconnect(physicsClientId=self.cid)
             raise
@@ -227,8 +227,9 @@ class Scene:
         plate is its top face alone, a UV-mapped quad (render.py)."""
         c = self.cid
         if self.renderer.name == "egl":
-            quad = write_tag_quad(self.tmp, spec.tag.id, apriltag_image(spec.tag.id))
-            return p.createMultiBody(0, -1, tag_quad_visual(c, quad, spec.tag.plate_m), [0, 0, -1], physicsClientId=c)
+            quad = raster.write_tag_quad(self.tmp, spec.tag.id, apriltag_image(spec.tag.id))
+            vis = raster.tag_quad_visual(c, quad, spec.tag.plate_m)
+            return p.createMultiBody(0, -1, vis, [0, 0, -1], physicsClientId=c)
         half = spec.tag.plate_m / 2
         tvis = p.createVisualShape(p.GEOM_BOX, halfExtents=[half, half, 0.0005], physicsClientId=c)
         body = p.createMultiBody(0, -1, tvis, [0, 0, -1], physicsClientId=c)
@@ -480,28 +481,29 @@ class Scene:
         cx, cy = self.renderer.principal_point(cam)  # TinyRenderer's image is shifted half a pixel
         return {"fx": f, "fy": f, "cx": cx, "cy": cy, "table_from_camera": table_from_camera}
 
-    def place_tag(self) -> None:
+    def place_tag(self) -> list[float]:
+        """Move the tag onto the object; returns the EGL renderer's projective-texture matrix for it."""
         spec = self.spec
         st = self.object_state()
         off = self._rot(st.theta) @ np.array(spec.tag.offset_xy_m)
         z = spec.tag_height_m + 0.0005 + 1e-4
-        p.resetBasePositionAndOrientation(self.tag_body, [st.x + off[0], st.y + off[1], z],
-                                          p.getQuaternionFromEuler([0, 0, st.theta + spec.tag.yaw_rad]),
+        x, y, yaw = st.x + off[0], st.y + off[1], st.theta + spec.tag.yaw_rad
+        p.resetBasePositionAndOrientation(self.tag_body, [x, y, z], p.getQuaternionFromEuler([0, 0, yaw]),
                                           physicsClientId=self.cid)
+        return raster.tag_texture_matrix(x, y, yaw, spec.tag.plate_m)
 
     def render(self, cam: CameraConfig) -> np.ndarray:
         """One frame: H x W uint8 (mono8) or H x W x 3 (rgb8)."""
-        if self.body is not None:
-            self.place_tag()
+        tag_texture = self.place_tag() if self.body is not None else None
         view, proj = self._camera_matrices(cam)
-        img = grab(self.cid, self.renderer, cam, view, proj)
+        img = raster.grab(self.cid, self.renderer, cam, view, proj, tag_texture)
         if cam.encoding == "rgb8":
             return np.ascontiguousarray(img[:, :, :3])
         return cv2.cvtColor(img, cv2.COLOR_RGBA2GRAY)
 
     def close(self) -> None:
         try:
-            close_renderer(self.cid, self.renderer)
+            raster.close_renderer(self.cid, self.renderer)
         except p.error:
             pass
         try:
