@@ -1,7 +1,7 @@
 """The sim camera's rasteriser: PyBullet's EGL plugin (OpenGL through the system's EGL; Mesa's llvmpipe
 without a GPU) when it loads, else PyBullet's CPU TinyRenderer. Both draw the same scene from the
 same view and projection matrices; this module holds what differs between them: the tag's geometry,
-the principal point, and the plugin's lifetime.
+the principal point, the near plane, EGL's projective-texture mode and the plugin's lifetime.
 
 The plugin replaces the client's visual-shape converter, so it must be loaded before the first body
 exists (bodies made earlier are invisible to it) and every render must come from the thread that
