@@ -29,11 +29,11 @@ log = logging.getLogger("unopush_sim.render")
 EGL_PLUGIN_MODULE = "eglRenderer"
 # the plugin renders into a fixed 1024 x 768 window and rescales (nearest pixel) anything larger
 EGL_MAX_SIZE = (1024, 768)
-# EGL's near clipping plane (m from the eye) at least this far: the plugin asks for an 8-bit depth
-# buffer and gets the smallest Mesa has, 16 bits, which at the default 0.05 m resolves only ~0.2 mm
-# at the table; from 0.3 m it resolves ~0.02 mm, so the tag quad stays in front of the object's top
-# (which the plugin draws inflated by Bullet's 1 mm collision margin). It clips nothing below 0.5 m
-# above the table (only a drawn arm, --arm-visible, reaches higher). Pixel positions do not depend on it.
+# EGL's near clipping plane (m from the eye) at least this far: the plugin asks EGL for an 8-bit
+# depth buffer (EGL's config order favours the smallest, 16 bits: ~0.2 mm at the table from the
+# default 0.05 m, where the tag z-fought the object's top, which the plugin draws inflated by
+# Bullet's 1 mm collision margin); from 0.3 m ~0.02 mm. It clips nothing below 0.5 m above the
+# table (only a drawn arm, --arm-visible, reaches higher). Pixel positions do not depend on it.
 EGL_MIN_NEAR_M = 0.3
 # the thin tag plate's top face above its centre (m): the old GEOM_BOX plate was 1 mm thick
 TAG_PLATE_HALF_THICKNESS_M = 0.0005
