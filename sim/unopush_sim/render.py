@@ -38,12 +38,12 @@ EGL_MIN_NEAR_M = 0.3
 # the thin tag plate's top face above its centre (m): the old GEOM_BOX plate was 1 mm thick
 TAG_PLATE_HALF_THICKNESS_M = 0.0005
 
-# A unit square facing +z at the plate's top, UV-mapped onto the whole tag image (v = 0 at the
-# image's bottom row, as the OBJ loader flips nothing): seen from above it reads as the true tag with
-# its x axis along the body x axis (tests/sim/test_render.py). The texture goes through the .mtl:
-# the plugin's changeVisualShape(textureUniqueId=...) hands PyBullet's texture id to the GL renderer
-# as its own texture index (eglRendererVisualShapeConverter.cpp, changeShapeTexture), so a texture
-# set that way comes out blank or as another texture.
+# A unit square facing +z at the plate's top, its UVs spanning the whole tag image; tag_texture_matrix
+# reproduces the same mapping from world points (the EGL frame uses that one). Seen from above the tag
+# reads as the true tag with its x axis along the body x axis (tests/sim/test_render.py). The texture
+# is bound through the .mtl: the plugin's changeVisualShape(textureUniqueId=...) hands PyBullet's
+# texture id to the GL renderer as its own texture index (eglRendererVisualShapeConverter.cpp,
+# changeShapeTexture), so a texture set that way comes out blank or as another texture.
 _QUAD_OBJ = """mtllib {mtl}
 usemtl tag
 v -0.5 -0.5 {z}
