@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal, get_args
 
 from unopush.core.workspace import Workspace
 from unopush.endpoint.guard import DEFAULT_WORKSPACE
@@ -28,6 +28,10 @@ REACH_WORKSPACE = Workspace.polygon([
 # the former default: the rectangle inside the reach (its +x edge from the |y| = 0.3 corners)
 RECTANGLE_WORKSPACE = DEFAULT_WORKSPACE
 WORKSPACES = {"reach": REACH_WORKSPACE, "rectangle": RECTANGLE_WORKSPACE}
+# the camera's rasteriser (render.py): the EGL plugin when it loads ("auto"), either one forced
+RendererChoice = Literal["auto", "egl", "tiny"]
+RENDERER_CHOICES: tuple[str, ...] = get_args(RendererChoice)
+ENV_RENDERER = "UNOPUSH_SIM_RENDERER"  # the default of `unopush sim --renderer` (e.g. for studies)
 
 
 @dataclass(frozen=True)
@@ -59,6 +63,7 @@ class SceneConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     obstacles: tuple[ObstacleSpec, ...] = ()   # loose bodies on the table (obstacles.py; --obstacle)
     tool: ToolSpec | None = None     # held at the pusher tip (tool.py; --tool)
+    renderer: RendererChoice = "auto"
 
     @property
     def dt(self) -> float:
