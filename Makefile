@@ -8,7 +8,8 @@ VENV        := .venv
 PY          := $(VENV)/bin/python
 BUILD_DIR   := build
 APT_PACKAGES := cmake g++ pkg-config libapriltag-dev libopencv-core-dev libopencv-imgproc-dev \
-                libopencv-calib3d-dev pybind11-dev python3-dev nlohmann-json3-dev
+                libopencv-calib3d-dev pybind11-dev python3-dev nlohmann-json3-dev \
+                libegl1 libegl-mesa0 libgl1-mesa-dri
 SUDO        := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 .PHONY: all setup apt venv cpp test test-py test-cpp demo lint bench clean
