@@ -163,11 +163,16 @@ def _usage() -> str:
 def _terminate_like_interrupt() -> None:
     """SIGTERM unwinds like Ctrl-C (``KeyboardInterrupt`` in the main thread), so ``with`` blocks and
     ``finally`` clauses run: a study or bench stops the stack it started instead of leaving its
-    children behind. Commands with their own handlers (serve, sim, up, ...) replace this one."""
+    children behind; SIGINT interrupts even when inherited as ignored. Commands with their own handlers
+    (serve, sim, up, ...) replace these."""
     def interrupt(signum, frame):
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, interrupt)
+    # a shell without job control starts background commands (`cmd &`) with SIGINT ignored, and Python
+    # keeps an inherited SIG_IGN: then `kill -INT` (what Ctrl-C sends) would not cancel a goal
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def main(argv: list[str] | None = None) -> int:

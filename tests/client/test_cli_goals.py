@@ -36,7 +36,7 @@ def env_without_unopush() -> dict[str, str]:
     return {k: v for k, v in os.environ.items() if not k.startswith(("UNOPUSH_", "ZENOH_"))}
 
 
-def start_track(stack: ServiceStack, goal_id: str, *extra: str) -> subprocess.Popen:
+def start_track(stack: ServiceStack, goal_id: str, *extra: str, sigint_ignored: bool = False) -> subprocess.Popen:
     """`unopush track circle --learn 60` (exploring first: it runs long enough to be interrupted),
     returned once the service's feedback counted PUSHES_BEFORE_SIGINT pushes."""
     pushed = queue.Queue()
@@ -50,7 +50,9 @@ def start_track(stack: ServiceStack, goal_id: str, *extra: str) -> subprocess.Po
     try:
         proc = subprocess.Popen([str(BIN / "unopush"), "track", "circle", "--learn", str(LEARN_PUSHES), "--goal-id",
                                  goal_id, *stack.common, *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True, env=env_without_unopush())
+                                text=True, env=env_without_unopush(),
+                                preexec_fn=(lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if sigint_ignored
+                                else None)
         assert pushed.get(timeout=120)["state"] == "exploring"
     finally:
         sub.undeclare()
@@ -88,6 +90,15 @@ def test_ctrl_c_with_json_prints_the_interruption_as_a_json_object(stack):
     assert error["result"]["goal_id"] == "cli-sigint-json"
     feedback = [json.loads(line) for line in err.splitlines() if line.startswith("{")]
     assert feedback and feedback[0]["goal_id"] == "cli-sigint-json" and "Traceback" not in err
+
+
+def test_sigint_cancels_even_when_the_parent_started_the_cli_with_sigint_ignored(stack):
+    """A shell without job control starts `cmd &` with SIGINT ignored; Python would keep that."""
+    stack.reset(pose=LEARN_POSE)
+    proc = start_track(stack, "cli-sigint-ign", sigint_ignored=True)
+    out, err, _ = interrupt(proc)
+    assert proc.returncode == EXIT_INTERRUPTED, out + err
+    assert stack.wait_result("cli-sigint-ign", 10.0).status == "canceled"
 
 
 @pytest.mark.parametrize("as_json", [False, True])
