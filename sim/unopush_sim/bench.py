@@ -1,8 +1,9 @@
-"""`unopush bench sim [--json] [--renderer auto|egl|tiny]`: physics real-time factor, one 640x480
-render, one whole lockstep tick (render + publish + ClockAck round trip + physics) through a real
-router in this process, and the same tick when the client acks only once the C++ sidecar's pose of the
-tick's frame has arrived (as a perception study does; needs `make cpp`). Rendering and ticks are
-measured for the chosen renderer and, side by side in the same run, for the TinyRenderer."""
+"""`unopush bench sim [--json] [--renderer auto|egl|tiny] [--camera-width W --camera-height H]`: physics
+real-time factor, one render (the sim's camera, 800x600 by default), one whole lockstep tick (render +
+publish + ClockAck round trip + physics) through a real router in this process, and the same tick when
+the client acks only once the C++ sidecar's pose of the tick's frame has arrived (as a perception study
+does; needs `make cpp`). Rendering and ticks are measured for the chosen renderer and, side by side in
+the same run, for the TinyRenderer."""
 
 from __future__ import annotations
 
@@ -46,9 +47,15 @@ def bench_physics(seconds: float = 5.0) -> float:
         sc.close()
 
 
-def bench_render(renderer: str = "auto", n: int = 10) -> tuple[str, float]:
+def scene_config(renderer: str, size: tuple[int, int] | None = None) -> SceneConfig:
+    """The default scene with ``renderer`` and, if given, the camera's (width, height) in px."""
+    cfg = replace(SceneConfig(), renderer=renderer)
+    return cfg if size is None else replace(cfg, camera=replace(cfg.camera, width=size[0], height=size[1]))
+
+
+def bench_render(renderer: str = "auto", n: int = 10, size: tuple[int, int] | None = None) -> tuple[str, float]:
     """The renderer ``renderer`` resolved to and its median render time (ms)."""
-    sc = Scene(replace(SceneConfig(), renderer=renderer))
+    sc = Scene(scene_config(renderer, size))
     try:
         sc.load_object(specs.load_builtin("D"), (0.0, 0.0, 0.3))
         sc.render(sc.cfg.camera)  # the first frame uploads meshes and textures
@@ -135,7 +142,8 @@ def _stop_sidecar(proc: subprocess.Popen) -> None:
         proc.wait()
 
 
-def bench_lockstep(renderer: str = "auto", ticks: int = 30, perception: bool = False) -> float:
+def bench_lockstep(renderer: str = "auto", ticks: int = 30, perception: bool = False,
+                   size: tuple[int, int] | None = None) -> float:
     """Median wall time between two Clock ticks (ms); with ``perception`` the sidecar runs and each
     tick is acked only after its pose."""
     from unopush_sim.endpoint import SimEndpoint
@@ -143,7 +151,7 @@ def bench_lockstep(renderer: str = "auto", ticks: int = 30, perception: bool = F
     endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
     router = open_router(endpoint)
     keys = Keys("uno/bench")
-    cfg = replace(SimConfig(), connect=endpoint, prefix=keys.prefix, scene=replace(SceneConfig(), renderer=renderer))
+    cfg = replace(SimConfig(), connect=endpoint, prefix=keys.prefix, scene=scene_config(renderer, size))
     client = open_session(ZenohConfig(connect=endpoint))
     acker = _Acker(client, keys, ticks + (10 if perception else 0), wait_pose=perception)
     sidecar = None
@@ -167,12 +175,12 @@ def bench_lockstep(renderer: str = "auto", ticks: int = 30, perception: bool = F
     return float(np.median(gaps)) if len(gaps) else float("nan")
 
 
-def bench_renderer(renderer: str) -> dict:
-    name, render_ms = bench_render(renderer)
+def bench_renderer(renderer: str, size: tuple[int, int] | None = None) -> dict:
+    name, render_ms = bench_render(renderer, size=size)
     out = {"renderer": name, "render_ms_p50": round(render_ms, 2),
-           "lockstep_tick_ms_p50": round(bench_lockstep(name), 2)}
+           "lockstep_tick_ms_p50": round(bench_lockstep(name, size=size), 2)}
     if BINARY.exists():
-        out["lockstep_tick_perception_ms_p50"] = round(bench_lockstep(name, perception=True), 2)
+        out["lockstep_tick_perception_ms_p50"] = round(bench_lockstep(name, perception=True, size=size), 2)
     return out
 
 
@@ -181,13 +189,17 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--renderer", choices=RENDERER_CHOICES, default="auto",
                     help="the renderer measured (the TinyRenderer is measured beside it)")
+    ap.add_argument("--camera-width", type=int, help="frame width in px (default: the sim's camera)")
+    ap.add_argument("--camera-height", type=int, help="frame height in px (default: the sim's camera)")
     a = ap.parse_args(argv)
-    chosen = bench_renderer(a.renderer)
-    runs = [chosen] if chosen["renderer"] == "tiny" else [chosen, bench_renderer("tiny")]
-    out = {"bench": "sim", "physics_rtf": round(bench_physics(), 2), **chosen,
+    cam = SceneConfig().camera
+    size = (a.camera_width or cam.width, a.camera_height or cam.height)
+    chosen = bench_renderer(a.renderer, size)
+    runs = [chosen] if chosen["renderer"] == "tiny" else [chosen, bench_renderer("tiny", size)]
+    out = {"bench": "sim", "physics_rtf": round(bench_physics(), 2), "camera": list(size), **chosen,
            "renderers": {r["renderer"]: {k: v for k, v in r.items() if k != "renderer"} for r in runs}}
     if not a.json:
-        print(f"physics {out['physics_rtf']}x real time (640x480, tick 0.05 s)")
+        print(f"physics {out['physics_rtf']}x real time (tick 0.05 s), camera {size[0]}x{size[1]}")
         for r in runs:
             extra = r.get("lockstep_tick_perception_ms_p50", math.nan)
             print(f"{r['renderer']}: render {r['render_ms_p50']} ms, lockstep tick {r['lockstep_tick_ms_p50']} ms, "

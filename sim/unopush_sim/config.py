@@ -37,10 +37,13 @@ ENV_RENDERER = "UNOPUSH_SIM_RENDERER"  # the default of `unopush sim --renderer`
 @dataclass(frozen=True)
 class CameraConfig:
     name: str = "top"
-    width: int = 640                 # px
-    height: int = 480                # px
+    # 1.0 m above the table over the reach's middle, 800 x 600: the tag of the tallest built-in (C's, 0.27 m
+    # up) stays in view over the whole workspace (at 0.8 m and 640 x 480 it left the image beyond x = 0.15 m),
+    # and a 5 cm tag near the table is still ~42 px wide, as before
+    width: int = 800                 # px
+    height: int = 600                # px
     fov_deg: float = 41.1            # vertical field of view
-    eye_xyz: tuple[float, float, float] = (-0.02, 0.0, 0.80)   # m, table frame, looking straight down
+    eye_xyz: tuple[float, float, float] = (0.015, 0.0, 1.0)    # m, table frame, looking straight down
     up_xyz: tuple[float, float, float] = (1.0, 0.0, 0.0)       # table +x is "up" in the image
     near_m: float = 0.05
     far_m: float = 2.0

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from unopush.protocol import CameraInfo, ComponentStatus, LeaseReply, SimResetReply, decode
 from unopush_sim import spec as specs
-from unopush_sim.config import REACH_WORKSPACE
+from unopush_sim.config import REACH_WORKSPACE, CameraConfig
 
 from tests.support.endpoint_client import EndpointTestClient
 from tests.support.processes import BIN
@@ -142,7 +142,9 @@ def test_camera_frames_tag_and_camera_info(client, mod_keys):
             break
         time.sleep(0.05)
     hdr, pix = frames[-1]
-    assert (hdr.width, hdr.height, hdr.encoding) == (640, 480, "mono8") == (info.width, info.height, "mono8")
+    cam = CameraConfig()
+    assert (hdr.width, hdr.height, hdr.encoding) == (cam.width, cam.height, "mono8")
+    assert (info.width, info.height) == (cam.width, cam.height)
     img = np.frombuffer(pix, np.uint8).reshape(hdr.height, hdr.width)
     det = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11),
                                   cv2.aruco.DetectorParameters())

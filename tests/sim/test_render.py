@@ -81,7 +81,7 @@ def test_tiny_is_used_when_forced():
     sc = scene_with("tiny")
     try:
         assert sc.renderer == render.TINY and sc.renderer.plugin == -1
-        assert sc.camera_model(sc.cfg.camera)["cx"] == 320.0
+        assert sc.camera_model(sc.cfg.camera)["cx"] == sc.cfg.camera.width / 2  # the TinyRenderer's principal point
     finally:
         sc.close()
 
