@@ -3,6 +3,8 @@ path, the workspace outline and a title naming goal, object and model; an error-
 
 from __future__ import annotations
 
+import gc
+
 import numpy as np
 from unopush.core import trajectories
 from unopush.core.workspace import Workspace
@@ -45,6 +47,25 @@ def test_png_bytes_is_a_png_and_tolerates_a_plot_without_names_or_times():
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     fig = run_plot.draw(synthetic(times_s=None, object_name=""))
     assert "object ?, model cyl-x" in fig.axes[0].get_title() and fig.axes[1].get_xlabel() == "tracking step"
+
+
+def test_png_bytes_leaves_no_figure_behind():
+    """A goal's plot is freed when its PNG is made, not at the interpreter's next full collection (which a
+    long-lived service runs rarely): with the automatic collector off, no Figure survives three plots."""
+    from matplotlib.figure import Figure
+
+    def figures() -> int:
+        return sum(isinstance(o, Figure) for o in gc.get_objects())
+
+    gc.collect()  # the other tests' figures
+    gc.disable()
+    try:
+        before = figures()
+        for _ in range(3):
+            run_plot.png_bytes(synthetic())
+        assert figures() == before
+    finally:
+        gc.enable()
 
 
 def test_a_record_gives_the_plot_its_times_names_and_workspace(tmp_path):

@@ -9,6 +9,7 @@ other files.
 
 from __future__ import annotations
 
+import gc
 import io
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -86,8 +87,18 @@ def draw(plot: RunPlot) -> Figure:
 
 
 def png_bytes(plot: RunPlot) -> bytes:
+    """The plot as PNG. A Figure (without pyplot: nothing global to close) is a web of reference cycles
+    (artists and figure, callback registries, its Agg canvas): only a full collection frees it, which a
+    long-lived service runs rarely, so each goal's plot (about 3 MB) stayed in memory and the allocator
+    fragmented around it (the service's RSS grew per goal, docs/reliability.md "Soak"). It is collected
+    here, once per record, after the goal."""
     out = io.BytesIO()
-    draw(plot).savefig(out, format="png")  # a Figure without pyplot: nothing global to close
+    figure = draw(plot)
+    try:
+        figure.savefig(out, format="png")
+    finally:
+        del figure
+        gc.collect()
     return out.getvalue()
 
 
