@@ -8,7 +8,7 @@ written next to the spec). The limits follow the built-ins and the scene:
 - footprint at most 0.20 m across (B is 0.20 m long and already loses ground at the workspace's edge);
 - height 0.035-0.10 m: above the pusher's tip sphere (push height 0.02 m + radius 0.01 m), so the rod
   meets a side, and below the lifted height 0.12 m, so "safe" clears it (C does not);
-- a 0.05 m tag (>= 40 px in the top camera) whose black square lies on the top face with >= 5 mm to
+- a 0.05 m tag (about 40 px across in the top camera) whose black square lies on the top face with >= 5 mm to
   spare (spec.py checks the square);
 - centre of mass 10-60 % of the way from the footprint's centroid to a random point of the footprint,
   at 30-60 % of the height; mass 0.1-1.5 kg; table friction 0.15-0.6; pusher friction 0.
