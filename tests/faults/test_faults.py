@@ -14,9 +14,10 @@ import queue
 import signal
 import threading
 import time
+from collections.abc import Callable
 
 import pytest
-from unopush.protocol import ObjectPose, TruthPose, decode
+from unopush.protocol import GoalResult, ObjectPose, TruthPose, decode
 from unopush.service.config import LoopConfig
 from unopush.stack.sidecar import find_perception_binary
 from unopush.transport.session import open_router, open_session
@@ -111,6 +112,22 @@ async def start_pushing(stack: ServiceStack, client: AsyncGoalClient) -> str:
     return g["goal_id"]
 
 
+async def time_to_stop(stack: ServiceStack, fault: Callable[[], float]) -> tuple[float, GoalResult]:
+    """Start pushing, inject ``fault`` (it returns the monotonic time the fault counts from), and return
+    the seconds until ``ee/state`` shows the pusher stopped, with the goal's result."""
+    client, states = AsyncGoalClient(stack), Watch(stack.session, stack.keys.ee_state)
+    try:
+        goal_id = await start_pushing(stack, client)
+        since = fault()
+        stopped = await asyncio.to_thread(states.first, pusher_stopped, since, 10.0)
+        result = await client.result(goal_id, 30.0)
+    finally:
+        states.close()
+        client.close()
+    assert stopped is not None, "the pusher never stopped"
+    return stopped - since, result
+
+
 @pytest.fixture
 def realtime_stack(tmp_path):
     s = ServiceStack(tmp_path, lockstep=False).start()
@@ -135,18 +152,8 @@ def relayed_stack(tmp_path):
 
 
 async def test_poses_that_stop_coming_stop_the_pusher_within_two_ticks(relayed_stack):
-    s = relayed_stack
-    client, states = AsyncGoalClient(s), Watch(s.session, s.keys.ee_state)
-    try:
-        goal_id = await start_pushing(s, client)
-        last_pose = s.relay.cut()
-        stopped = await asyncio.to_thread(states.first, pusher_stopped, last_pose, 10.0)
-        result = await client.result(goal_id, 30.0)
-    finally:
-        states.close()
-        client.close()
-    assert stopped is not None, "the pusher never stopped"
-    figure = record("poses stop: pusher stopped after the last pose", stopped - last_pose, STALE_STOP_BOUND_S)
+    stopped_s, result = await time_to_stop(relayed_stack, relayed_stack.relay.cut)
+    figure = record("poses stop: pusher stopped after the last pose", stopped_s, STALE_STOP_BOUND_S)
     assert result.status == "aborted" and "stale" in result.reason, result
     assert figure.within, figure
 
@@ -154,7 +161,6 @@ async def test_poses_that_stop_coming_stop_the_pusher_within_two_ticks(relayed_s
 async def test_a_killed_endpoint_aborts_the_goal_within_half_a_second(realtime_stack):
     s = realtime_stack
     client = AsyncGoalClient(s)
-    results = s.results("pending")  # replaced below once the id is known
     try:
         goal_id = await start_pushing(s, client)
         results = s.results(goal_id)
@@ -216,18 +222,15 @@ async def test_a_restarted_router_is_rejoined_within_3_s_and_the_next_goal_runs(
 @pytest.mark.skipif(find_perception_binary() is None, reason="the C++ sidecar is not built (make cpp)")
 async def test_a_killed_perception_sidecar_stops_the_pusher(tmp_path):
     s = ServiceStack(tmp_path, perception=True).start()
-    client, states = AsyncGoalClient(s), Watch(s.session, s.keys.ee_state)
-    try:
-        goal_id = await start_pushing(s, client)
+
+    def kill_sidecar() -> float:
         s.sidecar.signal(signal.SIGKILL)
-        killed = time.monotonic()
-        stopped = await asyncio.to_thread(states.first, pusher_stopped, killed, 10.0)
-        result = await client.result(goal_id, 30.0)
+        return time.monotonic()
+
+    try:
+        stopped_s, result = await time_to_stop(s, kill_sidecar)
     finally:
-        states.close()
-        client.close()
         s.stop()
-    assert stopped is not None, "the pusher never stopped"
-    figure = record("perception killed: pusher stopped", stopped - killed, PERCEPTION_KILL_STOP_BOUND_S)
+    figure = record("perception killed: pusher stopped", stopped_s, PERCEPTION_KILL_STOP_BOUND_S)
     assert result.status == "aborted" and "perception" in result.reason, result
     assert figure.within, figure

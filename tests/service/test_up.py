@@ -39,12 +39,28 @@ def alive(pid: int) -> bool:
     return True
 
 
-def test_up_serves_and_sigint_leaves_nothing_behind(tmp_path):
+def start_up(tmp_path) -> tuple[ManagedProcess, str, str]:
+    """`unopush up --truth-as-pose` on a free port and its own prefix, once it is READY."""
     endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
     prefix = f"uno/up{uuid.uuid4().hex[:6]}"
     up = ManagedProcess([str(BIN / "unopush"), "up", "--listen", endpoint, "--prefix", prefix, "--truth-as-pose",
                          "--store", str(tmp_path / "models"), "--runs", str(tmp_path / "runs")],
                         name="up", ready_timeout_s=120).start()
+    return up, endpoint, prefix
+
+
+def assert_sigint_leaves_nothing(up: ManagedProcess, descendants: list[int]) -> None:
+    """SIGINT to `up` exits 0 and, within 10 s, none of ``descendants`` is left."""
+    os.kill(up.proc.pid, signal.SIGINT)
+    assert up.proc.wait(30) == 0, up.output()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(alive(p) for p in descendants):
+        time.sleep(0.2)
+    assert not [p for p in descendants if alive(p)], up.output()
+
+
+def test_up_serves_and_sigint_leaves_nothing_behind(tmp_path):
+    up, endpoint, prefix = start_up(tmp_path)
     try:
         descendants = children_of(up.proc.pid)
         assert len(descendants) >= 3, descendants  # router, sim, service (and their own helpers)
@@ -54,12 +70,7 @@ def test_up_serves_and_sigint_leaves_nothing_behind(tmp_path):
         finally:
             session.close()
         assert {"service", "endpoint"} <= {r["component"] for r in replies}
-        os.kill(up.proc.pid, signal.SIGINT)
-        assert up.proc.wait(30) == 0, up.output()
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and any(alive(p) for p in descendants):
-            time.sleep(0.2)
-        assert not [p for p in descendants if alive(p)], up.output()
+        assert_sigint_leaves_nothing(up, descendants)
     finally:
         up.stop()
 
@@ -70,11 +81,7 @@ def _status(session, prefix: str, component: str) -> dict | None:
 
 
 def test_up_restarts_a_killed_sim_and_the_stack_serves_again(tmp_path):
-    endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
-    prefix = f"uno/up{uuid.uuid4().hex[:6]}"
-    up = ManagedProcess([str(BIN / "unopush"), "up", "--listen", endpoint, "--prefix", prefix, "--truth-as-pose",
-                         "--store", str(tmp_path / "models"), "--runs", str(tmp_path / "runs")],
-                        name="up", ready_timeout_s=120).start()
+    up, endpoint, prefix = start_up(tmp_path)
     try:
         session = open_session(ZenohConfig(connect=endpoint))
         try:
@@ -97,11 +104,6 @@ def test_up_restarts_a_killed_sim_and_the_stack_serves_again(tmp_path):
         assert "sim exited with code -9; restart 1 of 5 in 1 s" in log, log
         assert restarted in log, log
         descendants = children_of(up.proc.pid)
-        os.kill(up.proc.pid, signal.SIGINT)
-        assert up.proc.wait(30) == 0, up.output()
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and any(alive(p) for p in descendants):
-            time.sleep(0.2)
-        assert not [p for p in descendants if alive(p)], up.output()
+        assert_sigint_leaves_nothing(up, descendants)
     finally:
         up.stop()

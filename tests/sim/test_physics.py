@@ -14,6 +14,8 @@ from unopush_sim.friction import friction_wrench
 from unopush_sim.physics_check import body_frame_push
 from unopush_sim.scene import Scene, apriltag_image
 
+from tests.support.camera_probe import project, square_centroid_bias
+
 POS_ATOL_M = 1e-4      # 0.1 mm
 ANG_ATOL_RAD = math.radians(0.1)
 PIX_ATOL = 1.0
@@ -75,34 +77,9 @@ def scene():
     sc.close()
 
 
-def _project(model, xyz):
-    k = np.array([[model["fx"], 0, model["cx"]], [0, model["fy"], model["cy"]], [0, 0, 1]])
-    pc = np.linalg.inv(model["table_from_camera"]) @ np.array([*xyz, 1.0])
-    uv = k @ pc[:3]
-    return uv[:2] / uv[2]
-
-
 def test_intrinsics_project_a_known_point_onto_the_render(scene):
     """Centroids of small black squares on the table against their projection (bias < 0.15 px)."""
-    import pybullet as p
-    cam = SceneConfig().camera
-    model = scene.camera_model(cam)
-    rng = np.random.default_rng(1)
-    diffs = []
-    for x, y in rng.uniform(-0.25, 0.25, (16, 2)):
-        if math.hypot(x + 0.22, y) < 0.08:  # the pusher stands at home
-            continue
-        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[0.02, 0.02, 0.0005], rgbaColor=[0, 0, 0, 1],
-                                  physicsClientId=scene.cid)
-        body = p.createMultiBody(0, -1, vis, [x, y, 0.0005], physicsClientId=scene.cid)
-        img = scene.render(cam)
-        p.removeBody(body, physicsClientId=scene.cid)
-        uv = _project(model, (x, y, 0.001))
-        u0, v0 = int(uv[0]), int(uv[1])
-        win = img[v0 - 30:v0 + 30, u0 - 30:u0 + 30]
-        vs, us = np.nonzero(win < 40)
-        diffs.append((us.mean() + u0 - 30 - uv[0], vs.mean() + v0 - 30 - uv[1]))
-    bias = np.abs(np.mean(diffs, axis=0))
+    bias = square_centroid_bias(scene, 16)
     assert (bias < 0.15).all(), bias
 
 
@@ -138,5 +115,5 @@ def _assert_tag_rendered_where_the_truth_says(scene, spec):
     assert spec.tag.yaw_rad == 0
     for corner, (a, b) in zip(c, [(h, h), (-h, h), (-h, -h), (h, -h)], strict=True):
         xy = centre + rot @ np.array([a, -b])
-        assert np.linalg.norm(corner - _project(model, (*xy, z))) < 2 * PIX_ATOL
-    assert np.linalg.norm(c.mean(axis=0) - _project(model, (*centre, z))) < PIX_ATOL
+        assert np.linalg.norm(corner - project(model, (*xy, z))) < 2 * PIX_ATOL
+    assert np.linalg.norm(c.mean(axis=0) - project(model, (*centre, z))) < PIX_ATOL

@@ -16,7 +16,6 @@ from dataclasses import replace
 
 import cv2
 import numpy as np
-import pybullet as p
 import pytest
 import zenoh
 from unopush.bench.perception import BINARY
@@ -27,6 +26,7 @@ from unopush_sim import spec as specs
 from unopush_sim.config import CameraConfig, SceneConfig
 from unopush_sim.scene import Scene
 
+from tests.support.camera_probe import square_centroid_bias
 from tests.support.processes import BIN, REPO, ManagedProcess, unopush
 
 # The sidecar's poses from EGL frames against those from TinyRenderer frames of the same scenes. Each
@@ -123,33 +123,10 @@ def test_auto_renders_frames_larger_than_the_plugin_window_with_tiny(caplog):
 # -- the EGL image ---------------------------------------------------------------------------------------
 
 
-def _project(model: dict, xyz) -> np.ndarray:
-    k = np.array([[model["fx"], 0, model["cx"]], [0, model["fy"], model["cy"]], [0, 0, 1]])
-    pc = np.linalg.inv(model["table_from_camera"]) @ np.array([*xyz, 1.0])
-    uv = k @ pc[:3]
-    return uv[:2] / uv[2]
-
-
 @pytest.mark.parametrize("which", ["egl", "tiny"])
 def test_intrinsics_project_a_known_point_onto_the_render(which, request):
     """Centroids of small black squares on the table against their projection through camera_model."""
-    scene = request.getfixturevalue(f"{which}_scene")
-    cam = scene.cfg.camera
-    model = scene.camera_model(cam)
-    diffs = []
-    for x, y in np.random.default_rng(1).uniform(-0.25, 0.25, (10, 2)):
-        if math.hypot(x + 0.22, y) < 0.08:  # the pusher stands at home
-            continue
-        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[0.02, 0.02, 0.0005], rgbaColor=[0, 0, 0, 1],
-                                  physicsClientId=scene.cid)
-        body = p.createMultiBody(0, -1, vis, [x, y, 0.0005], physicsClientId=scene.cid)
-        img = scene.render(cam)
-        p.removeBody(body, physicsClientId=scene.cid)
-        uv = _project(model, (x, y, 0.001))
-        u0, v0 = int(uv[0]), int(uv[1])
-        vs, us = np.nonzero(img[v0 - 30:v0 + 30, u0 - 30:u0 + 30] < 40)
-        diffs.append((us.mean() + u0 - 30 - uv[0], vs.mean() + v0 - 30 - uv[1]))
-    bias = np.abs(np.mean(diffs, axis=0))
+    bias = square_centroid_bias(request.getfixturevalue(f"{which}_scene"), 10)
     assert (bias < CENTROID_BIAS_PX).all(), bias
 
 
