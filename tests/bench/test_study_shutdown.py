@@ -64,3 +64,28 @@ def cmd_alive(cmdline: str) -> bool:
             except OSError:
                 continue
     return False
+
+
+def test_sigterm_to_a_parallel_study_stops_every_stack_at_once(tmp_path):
+    """The cells of a named study run on worker threads: the signal stops their stacks, it does not wait
+    for their goals (before, the study ran on until every cell was done)."""
+    proc = subprocess.Popen([str(BIN / "unopush"), "study", "generalise", "--objects", "A", "--seeds", "0,1",
+                             "--jobs", "2", "--out", str(tmp_path / "out")],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 90.0
+        while sum(any(f" {c} " in cmd for c in STACK) for cmd in children_of(proc.pid)) < 2 * len(STACK):
+            assert proc.poll() is None and time.monotonic() < deadline, "the study never started its two stacks"
+            time.sleep(0.2)
+        children = set(children_of(proc.pid))
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+        took_s = time.monotonic() - sent
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode != 0 and "Traceback" not in err, err
+    assert took_s < 30.0, f"the study took {took_s:.1f} s to stop"
+    left = [cmd for cmd in children if cmd_alive(cmd)]
+    assert not left, left

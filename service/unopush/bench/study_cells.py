@@ -16,10 +16,11 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from unopush.bench import study_sim
+from unopush.bench.study_stacks import LIVE, study_stack
 from unopush.client.common import Client
 from unopush.client.goals import submit_and_wait
 from unopush.protocol import GoalResult
-from unopush.stack.supervisor import Stack, StackConfig
+from unopush.stack.supervisor import StackConfig
 
 
 @dataclass(frozen=True)
@@ -120,12 +121,13 @@ def run_cells(cells: list[Cell], opts: StackOptions, on_row: Callable[[dict], No
     config = StackConfig(lockstep=True, object="X", perception=opts.perception, camera=opts.perception,
                          store_dir=opts.store, runs_dir=opts.runs)
     try:
-        with Stack(config, echo=opts.verbose) as stack:
+        with study_stack(config, echo=opts.verbose) as stack:
             cli = argparse.Namespace(connect=stack.endpoint, prefix=config.prefix)
             with Client(cli) as client:
                 study_sim._wait_pose(client, "X", (0.0, 0.0, 0.0))
                 runner = CellRunner(client, opts)
                 for cell in cells:
+                    LIVE.check()
                     rows.append(runner.run(cell))
                     on_row(rows[-1])
     except Exception as exc:  # noqa: BLE001 - any stack failure: the remaining cells are reported, not lost

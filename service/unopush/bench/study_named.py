@@ -34,6 +34,7 @@ from pathlib import Path
 from unopush.bench import study_figures, study_report
 from unopush.bench.study_cells import Cell, StackOptions, run_cells
 from unopush.bench.study_defs import NOT_BUILT, STUDIES, Study
+from unopush.bench.study_stacks import LIVE
 from unopush.service.model_store import atomic_write_bytes
 
 __doc__ = __doc__.format(
@@ -84,9 +85,16 @@ def run_study(cells: list[Cell], opts: StackOptions, jobs: int = 1, progress: Pr
         for i, row in zip(indices, run_cells([cells[i] for i in indices], part, progress.row), strict=True):
             rows[i] = row
 
-    with ThreadPoolExecutor(max_workers=len(parts)) as pool:
+    LIVE.reset()
+    pool = ThreadPoolExecutor(max_workers=len(parts))
+    try:
         for f in [pool.submit(work, w, idx) for w, idx in enumerate(parts)]:
             f.result()
+    except BaseException:  # Ctrl-C or SIGTERM (main thread only): stop the workers' stacks, then drain
+        LIVE.stop_all()
+        raise
+    finally:
+        pool.shutdown(wait=True)
     return rows  # type: ignore[return-value]
 
 

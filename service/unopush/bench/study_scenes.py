@@ -27,6 +27,7 @@ import numpy as np
 
 from unopush.bench import study_sim
 from unopush.bench.study_cells import Cell, CellRunner, StackOptions, cell_row
+from unopush.bench.study_stacks import LIVE, study_stack
 from unopush.client.common import Client
 from unopush.stack.supervisor import Stack, StackConfig
 
@@ -140,9 +141,11 @@ def _aborted(cell: Cell, reason: str) -> dict:
     return row
 
 
-def _stack(opts: StackOptions, scene: tuple[str, ...]) -> Stack:
-    return Stack(StackConfig(lockstep=True, object="X", perception=opts.perception, camera=opts.perception,
-                             store_dir=opts.store, runs_dir=opts.runs, extra_sim_args=list(scene)), echo=opts.verbose)
+def _stack(opts: StackOptions, scene: tuple[str, ...]):
+    """A started stack for the scene, registered for interrupts (``study_stacks``)."""
+    return study_stack(StackConfig(lockstep=True, object="X", perception=opts.perception, camera=opts.perception,
+                                   store_dir=opts.store, runs_dir=opts.runs, extra_sim_args=list(scene)),
+                       echo=opts.verbose)
 
 
 def _client(stack: Stack) -> Client:
@@ -175,6 +178,7 @@ def _run_scene(cells: list[tuple[int, Cell]], learned: set, opts: StackOptions, 
         runner = CellRunner(client, opts)
         runner.learned = set(learned)
         for i, cell in cells:
+            LIVE.check()
             row = runner.run(cell)
             if clutter and row.get("status") != "aborted":
                 row.update(clutter_metrics(row, _sim_obstacles(client), path))
