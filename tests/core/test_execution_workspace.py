@@ -137,3 +137,22 @@ def test_abandon_and_forget_contacts():
     assert not ex.busy and ex.tick(np.zeros(3), np.zeros(2)).finished is None
     ex.forget_contacts()
     assert ex.clear_radius() == ex.cfg.virtual_radius_m
+
+
+def test_a_reposition_that_moves_the_object_learns_the_contact_and_goes_round_it():
+    pose = np.zeros(3)
+    for learn in (True, False):
+        ex = PushExecutor(ExecutionConfig(hull_hop=False, reposition_learns_touch=learn))
+        ex.contact_radius_max = 0.05  # seen so far: the clearance circle is 0.08 m
+        assert not ex.start(np.array([math.pi / 2, 0.0]), pose, np.array([0.08, 0.0]))
+        assert ex.tick(pose, np.array([0.08, 0.0])).phase == "reposition"
+        touched = pose + np.array([0.0, -0.002, 0.0])  # an arm beyond that circle: the object moved 2 mm
+        pusher = np.array([0.06, 0.06])  # 0.085 m from the object, inside the next arc
+        step = ex.tick(touched, pusher)
+        assert step.phase == "reposition"
+        if learn:
+            assert math.isclose(ex.contact_radius_max, math.hypot(0.06, 0.062))
+            assert math.isclose(ex.clear_radius(), min(ex.cfg.virtual_radius_m, ex.contact_radius_max + 0.03))
+            assert np.hypot(*(step.path[0] - touched[:2])) > np.hypot(*(pusher - touched[:2]))  # out first
+        else:
+            assert ex.contact_radius_max == 0.05

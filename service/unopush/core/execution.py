@@ -96,6 +96,9 @@ class ExecutionConfig:
     # with a hull: try the paper's smoothened start (Alg. 5, slide along the surface in contact) before a
     # hull hop when the change of control allows it (deviation under test; False: hop first)
     smoothed_before_hop: bool = False
+    # a reposition during which the object moves more than hull_touch_m learns that contact (clearance
+    # circle and hull) and routes round it from there
+    reposition_learns_touch: bool = True
 
     @cached_property
     def allowed_workspace(self) -> Workspace | None:
@@ -388,6 +391,15 @@ class PushExecutor:
             return None
         return ExecStep(_trim(pusher, route, c.travel_speed_mps * c.tick_s + c.lead_m), c.travel_speed_mps, "hop")
 
+    def _learn_touch(self, pose: np.ndarray, pusher: np.ndarray) -> None:
+        """The reposition touched a part of the object beyond its clearance circle (an L-shape's arm):
+        that contact widens the circle and joins the hull, so the route from here goes round it instead
+        of dragging the object along (a random L-shape was dragged 0.13 m out of the workspace)."""
+        b = table_to_body_point(pose, pusher)
+        self.contact_radius_max = max(self.contact_radius_max, float(np.hypot(*b)))
+        self.hull.add(b)
+        self.pose_before = pose.copy()
+
     def _moved_by(self, pose: np.ndarray, translation_m: float, rotation_rad: float) -> bool:
         d = np.hypot(*(pose[:2] - self.pose_before[:2]))
         return bool(d > translation_m or abs(wrap_angle(pose[2] - self.pose_before[2])) > rotation_rad)
@@ -467,6 +479,8 @@ class PushExecutor:
             self.reposition_ticks += 1
             if self.reposition_ticks > c.max_reposition_ticks:
                 return self._finish(pose, pusher, touched=False)
+            if c.reposition_learns_touch and self._moved_by(pose, c.hull_touch_m, 10 * c.onset_rotation_rad):
+                self._learn_touch(pose, pusher)
             if np.hypot(*(P - pusher)) > c.arrive_tol_m:
                 route = self._reposition_route(pose, pusher, table_to_body_point(pose, P))
                 # route points beyond the workspace edge are skipped (clamping them would send the pusher
