@@ -33,21 +33,29 @@ def children_of(pid: int) -> list[str]:
     return found
 
 
-def test_sigterm_to_a_study_stops_the_stack_it_started(tmp_path):
-    proc = subprocess.Popen([str(BIN / "unopush"), "study", "sim", "--objects", "A", "--settings", "1",
-                             "--store", str(tmp_path / "models"), "--runs", str(tmp_path / "runs")],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+def signal_once_up(argv: list[str], stacks: int) -> tuple[subprocess.Popen, set[str], str, float]:
+    """Start ``unopush ARGV``, wait until its ``stacks`` stacks run, SIGTERM it: (process, its children
+    then, its stderr, seconds from the signal to its exit)."""
+    proc = subprocess.Popen([str(BIN / "unopush"), *argv], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
     try:
-        deadline = time.monotonic() + 60.0
-        while sum(any(f" {c} " in cmd for c in STACK) for cmd in children_of(proc.pid)) < len(STACK):
-            assert proc.poll() is None and time.monotonic() < deadline, "the study never started its stack"
+        deadline = time.monotonic() + 90.0
+        while sum(any(f" {c} " in cmd for c in STACK) for cmd in children_of(proc.pid)) < stacks * len(STACK):
+            assert proc.poll() is None and time.monotonic() < deadline, "the study never started its stacks"
             time.sleep(0.2)
         children = set(children_of(proc.pid))
+        sent = time.monotonic()
         proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=120)
+        return proc, children, err, time.monotonic() - sent
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
+
+
+def test_sigterm_to_a_study_stops_the_stack_it_started(tmp_path):
+    proc, children, err, _ = signal_once_up(["study", "sim", "--objects", "A", "--settings", "1",
+                                             "--store", str(tmp_path / "models"), "--runs", str(tmp_path / "runs")], 1)
     assert proc.returncode != 0 and "Traceback" not in err, err
     left = [cmd for cmd in children if cmd_alive(cmd)]
     assert not left, left
@@ -69,22 +77,8 @@ def cmd_alive(cmdline: str) -> bool:
 def test_sigterm_to_a_parallel_study_stops_every_stack_at_once(tmp_path):
     """The cells of a named study run on worker threads: the signal stops their stacks, it does not wait
     for their goals (before, the study ran on until every cell was done)."""
-    proc = subprocess.Popen([str(BIN / "unopush"), "study", "generalise", "--objects", "A", "--seeds", "0,1",
-                             "--jobs", "2", "--out", str(tmp_path / "out")],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 90.0
-        while sum(any(f" {c} " in cmd for c in STACK) for cmd in children_of(proc.pid)) < 2 * len(STACK):
-            assert proc.poll() is None and time.monotonic() < deadline, "the study never started its two stacks"
-            time.sleep(0.2)
-        children = set(children_of(proc.pid))
-        sent = time.monotonic()
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=120)
-        took_s = time.monotonic() - sent
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+    proc, children, err, took_s = signal_once_up(["study", "generalise", "--objects", "A", "--seeds", "0,1",
+                                                  "--jobs", "2", "--out", str(tmp_path / "out")], 2)
     assert proc.returncode != 0 and "Traceback" not in err, err
     assert took_s < 30.0, f"the study took {took_s:.1f} s to stop"
     left = [cmd for cmd in children if cmd_alive(cmd)]

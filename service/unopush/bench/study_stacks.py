@@ -38,8 +38,7 @@ class LiveStacks:
 
     def add(self, stack: Stack) -> None:
         with self._lock:
-            if self.stopped.is_set():
-                raise StudyInterrupted("the study was interrupted")
+            self.check()
             self._stacks.append(stack)
 
     def discard(self, stack: Stack) -> None:
