@@ -75,6 +75,14 @@ def test_split_keeps_cells_of_one_learned_model_together_and_covers_every_cell()
     assert split_cells(cells[:1], 4) == [[0]]
 
 
+def test_split_halves_one_learned_model_so_no_stack_stays_idle():
+    cells = STUDIES["generalise"].cells([f"o{k}.json" for k in range(5)], [0])
+    parts = split_cells(cells, 2)
+    assert parts == [[0, 1, 2], [3, 4]]
+    assert sorted(len(p) for p in split_cells(cells, 4)) == [1, 1, 1, 2]
+    assert split_cells(cells, 1) == [[0, 1, 2, 3, 4]]
+
+
 def test_progress_prints_plain_lines_with_eta_when_not_a_terminal():
     ticks = iter([0.0, 10.0, 30.0])
     out = io.StringIO()

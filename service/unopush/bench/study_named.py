@@ -63,12 +63,20 @@ class Progress:
 
 def split_cells(cells: list[Cell], jobs: int) -> list[list[int]]:
     """Cell indices per worker: cells sharing a learned model (seed, N) stay together (one learning), the
-    groups dealt largest first to the least loaded worker; empty workers are dropped."""
-    groups: dict[tuple[int, int], list[int]] = {}
+    groups dealt largest first to the least loaded worker; empty workers are dropped. With fewer groups
+    than workers the largest group is halved until every worker has one (`generalise` over one seed is a
+    single group): each half then learns the same model on its own stack, which lockstep makes
+    identical, and costs one learning more instead of leaving a stack idle."""
+    by_model: dict[tuple[int, int], list[int]] = {}
     for i, c in enumerate(cells):
-        groups.setdefault((c.seed, c.N), []).append(i)
+        by_model.setdefault((c.seed, c.N), []).append(i)
+    groups = list(by_model.values())
+    while len(groups) < jobs and max(len(g) for g in groups) > 1:
+        largest = groups.pop(max(range(len(groups)), key=lambda k: len(groups[k])))
+        half = (len(largest) + 1) // 2
+        groups += [largest[:half], largest[half:]]
     workers: list[list[int]] = [[] for _ in range(max(1, jobs))]
-    for group in sorted(groups.values(), key=len, reverse=True):
+    for group in sorted(groups, key=len, reverse=True):
         min(workers, key=len).extend(group)
     return [sorted(w) for w in workers if w]
 
