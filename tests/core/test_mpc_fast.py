@@ -22,6 +22,11 @@ from unopush.core.trajectories import circle
 from tests.support import old_mpc
 
 
+def oracle_config(**kw) -> MPCConfig:
+    """An MPCConfig the old MPC can follow: it predates the horizon switch charge, so that one is off."""
+    return MPCConfig(**{"switch_cost_horizon_m": 0.0, **kw})
+
+
 def make_dataset(n, seed):
     return analytic_push_dataset(n, np.random.default_rng(seed))
 
@@ -130,7 +135,7 @@ def compare(planner, model, cfg, n_states: int = 6):
 @pytest.mark.parametrize("precision", ["float32", "float64"])
 @pytest.mark.parametrize("kw", CONFIGS)
 def test_planner_equals_oracle(models, kw, precision):
-    cfg = MPCConfig(**kw, kernel_precision=precision)
+    cfg = oracle_config(**kw, kernel_precision=precision)
     planner = SamplingPlanner(REF, cfg)
     generic = GenericModel(models)
     assert isinstance(generic, RolloutModel) and not isinstance(generic, KernelRolloutModel)
@@ -142,7 +147,7 @@ def test_planner_equals_oracle(models, kw, precision):
 
 def test_planner_equals_oracle_across_refits(models):
     """A refit makes new kernels of another size (N grows): the planner rebinds its buffers."""
-    m, cfg = models.copy(), MPCConfig(samples=40)
+    m, cfg = models.copy(), oracle_config(samples=40)
     planner = SamplingPlanner(REF, cfg)
     ds = m.dataset.copy()
     for i in range(3):
@@ -160,11 +165,11 @@ def test_planner_equals_oracle_when_float32_falls_back(models):
     m._inv.set_hypers(h["inverse"])
     m.refit(m.dataset)
     assert m.rollout_kernels("float32").dtype == np.float64
-    compare(SamplingPlanner(REF, MPCConfig()), m, MPCConfig())
+    compare(SamplingPlanner(REF, oracle_config()), m, oracle_config())
 
 
 def test_results_do_not_alias_the_reused_buffers(models):
-    planner = SamplingPlanner(REF, MPCConfig(samples=20))
+    planner = SamplingPlanner(REF, oracle_config(samples=20))
     first = planner.plan(REF[0], 0, models, np.random.default_rng(0))
     kept = replace(first, control=first.control.copy(), best_rollout=first.best_rollout.copy(),
                    costs=first.costs.copy())
@@ -175,7 +180,7 @@ def test_results_do_not_alias_the_reused_buffers(models):
 def test_later_perturb_scale_zero_draws_only_step_zero(models):
     """With ``later_perturb_scale == 0`` only step 0's perturbations are drawn: the first Q*3 normals of
     a full (L, Q, 3) draw, so the stream advances by exactly those."""
-    cfg = MPCConfig(samples=30)
+    cfg = oracle_config(samples=30)
     rng = np.random.default_rng(5)
     SamplingPlanner(REF, cfg).plan(REF[3], 3, models, rng)
     used = np.random.default_rng(5)

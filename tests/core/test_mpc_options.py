@@ -1,6 +1,6 @@
 """The MPC's optional cost terms (core/mpc.py MPCConfig, core/planner.py) and Gamma's uncertainty
 (core/gp.py ``forward_translation_std``): each changes the cost as documented, and off they change
-nothing (the default planner equals the old single-function MPC: tests/core/test_mpc_fast.py)."""
+nothing (the planner with `switch_cost_horizon_m = 0` equals the old single-function MPC: tests/core/test_mpc_fast.py)."""
 
 from dataclasses import replace
 
@@ -11,7 +11,7 @@ from unopush.core.gp import PushModels
 from unopush.core.mpc import MPCConfig
 from unopush.core.planner import SamplingPlanner
 from unopush.core.synthetic import analytic_push_dataset
-from unopush.core.trajectories import circle
+from unopush.core.trajectories import circle, resample, square
 
 POSE = np.array([0.151, 0.002, 0.1])
 U_PREV = np.array([3.0, 0.05])
@@ -80,3 +80,39 @@ def test_data_candidates_are_the_latest_controls(models):
     U0 = _first_controls(models, cfg)
     assert np.allclose(U0[-5:], models.dataset.controls[-5:], atol=1e-6)
     assert np.allclose(U0[1], U_PREV, atol=1e-6)  # include_previous kept
+
+
+def _costs_with_and_without_horizon_switch(models, ref_points, pose, progress_index, within_m=0.005):
+    u_prev = np.array([np.pi, 0.0])  # pushing from -x: the object moves +x along the reference
+    out = []
+    for flag in (False, True):
+        cfg = replace(MPCConfig(), switch_cost_horizon_m=within_m if flag else 0.0)
+        planner = SamplingPlanner(ref_points, cfg)
+        out.append(planner.plan(pose, progress_index, models, np.random.default_rng(7), u_prev).costs)
+    return out[0], out[1], MPCConfig().switch_cost_m
+
+
+def test_switch_cost_horizon_charges_the_rollout_that_turns_the_corner_later(models):
+    ref = square(0.2).points  # +x from (0, 0), a 90-degree left turn at (0.1, 0)
+    corner = int(np.argmin(np.hypot(ref[:, 0] - 0.1, ref[:, 1])))
+    off, on, c = _costs_with_and_without_horizon_switch(models, ref, ref[corner - 2].copy(), corner - 2)
+    extra = on - off  # same draws: the same rollouts, only the charge differs
+    assert np.allclose(extra[(extra > c / 2)], c) and np.allclose(extra[(extra <= c / 2)], 0.0)
+    # rollout 1 keeps u_prev (no switch at step 0): it pays only because it must turn within the horizon
+    assert extra[1] == pytest.approx(c)
+
+
+def test_switch_cost_horizon_leaves_a_straight_push_uncharged(models):
+    ref = resample([(0.0, 0.0), (0.6, 0.0)])
+    off, on, _ = _costs_with_and_without_horizon_switch(models, ref, ref[2].copy(), 2)
+    assert on[1] == off[1]  # pushing on along the line needs no switch anywhere in the horizon
+
+
+def test_switch_cost_horizon_charges_only_the_first_step_far_from_the_reference(models):
+    ref = square(0.2).points
+    corner = int(np.argmin(np.hypot(ref[:, 0] - 0.1, ref[:, 1])))
+    pose = ref[corner - 2] + np.array([0.0, -0.008, 0.0])  # 8 mm off the reference
+    off, on, _ = _costs_with_and_without_horizon_switch(models, ref, pose, corner - 2, within_m=0.005)
+    assert np.array_equal(on, off)
+    _, near, c = _costs_with_and_without_horizon_switch(models, ref, pose, corner - 2, within_m=0.01)
+    assert near[1] - off[1] == pytest.approx(c)

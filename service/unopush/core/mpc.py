@@ -36,6 +36,13 @@ class MPCConfig:
     (direction kept): a GP extrapolating beyond the motions it saw regresses to its mean control.
     switch_cost_m: cost (m) added to rollouts whose first control fails the smoothening test
     ``||u_prev - u|| < sigma`` (it forces a slow reposition around the object); deviation.
+    switch_cost_horizon_m: while the object is within this distance (m) of the reference (its nearest
+    waypoint in the window), charge ``switch_cost_m`` (once) to every rollout with a control failing
+    that test anywhere in the horizon, each step against the one before it, not only at the first
+    step: a rollout that pushes on past a corner and turns later then pays the same reposition as one
+    that turns now, so the turn is not put off by the cost alone. Farther off (recovering) only the
+    first step is charged, which keeps a box pushed on one face instead of switching faces at every
+    control. 0 disables.
     include_previous: rollout 1's first control is u_prev (keep pushing the same way).
     lookahead: desired motion aims at Y_{j*+lookahead} (paper: 1; 2 damps the zig-zag).
     max_change: perturbed first controls are limited to this distance (rad) from u_prev (< sigma,
@@ -73,6 +80,7 @@ class MPCConfig:
     include_greedy: bool = True
     clamp_desired: bool = True
     switch_cost_m: float = 0.02
+    switch_cost_horizon_m: float = 0.005
     include_previous: bool = True
     lookahead: int = 2
     max_change: float = 0.25

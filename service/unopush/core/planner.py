@@ -47,6 +47,8 @@ class SamplingPlanner:
 
     def __init__(self, reference, cfg: MPCConfig, smoothing_sigma: float = SMOOTHING_SIGMA_RAD):
         self.smoothing_sigma = float(smoothing_sigma)  # Alg. 5's sigma: the switch cost's test
+        # (Q,) a later control failed that test (switch_cost_horizon_m): set by plan, read by score
+        self._later_switch: np.ndarray | None = None
         self.reference = reference if isinstance(reference, PreparedReference) else PreparedReference(reference)
         self.cfg = cfg
         self.samples, self.horizon = int(cfg.samples), int(cfg.horizon)
@@ -113,7 +115,10 @@ class SamplingPlanner:
         elif cfg.cost != "paper":
             raise ValueError(f"unknown MPC cost {cfg.cost!r}")
         if u_prev is not None and cfg.switch_cost_m:
-            cost += cfg.switch_cost_m * (control_distance(u0, u_prev) >= self.smoothing_sigma)
+            switched = control_distance(u0, u_prev) >= self.smoothing_sigma
+            if self._later_switch is not None:
+                switched |= self._later_switch
+            cost += cfg.switch_cost_m * switched
         if u_prev is not None and cfg.change_cost_m:
             cost += cfg.change_cost_m * control_distance(u0, u_prev)
         if risk is not None:
@@ -142,6 +147,9 @@ class SamplingPlanner:
         batch.start(pose[0], pose[1], rt[j0] + float(wrap_angle(pose[2] - rt[j0])), j0, float(step) if step else None)
         up = None if u_prev is None else np.asarray(u_prev, dtype=float)
         data = getattr(getattr(model, "dataset", None), "controls", None) if cfg.data_candidates else None
+        track = bool(up is not None and cfg.switch_cost_m and cfg.switch_cost_horizon_m > 0
+                     and np.hypot(*(pose[:2] - ref.points[j0, :2])) <= cfg.switch_cost_horizon_m)
+        self._later_switch = np.zeros(self.samples, bool) if track else None
         u0 = self._roll_out(batch, up, data)
         cost = self.score(batch, j0, u0, up, self._risk(model, u0))
         if reachable is not None and cfg.unreachable_cost_m:
@@ -163,7 +171,8 @@ class SamplingPlanner:
         # the phases as bound methods, looked up once (the loop runs them L times)
         search, desire, inverse, forward, integrate = (batch.search_windows, batch.desired_motion,
                                                        batch.inverse_model, batch.forward_model, batch.integrate)
-        u0 = None
+        u0 = prev = None
+        track = self._later_switch is not None
         for k in range(self.horizon):
             if k > 0:
                 search(k)
@@ -172,6 +181,13 @@ class SamplingPlanner:
             if k == 0:
                 u0 = self.first_controls(a, b, u_prev, data)
                 a, b = u0[:, 0], u0[:, 1]
+            if track:
+                # the kernel path keeps later alphas only as Gamma's features (cos a, sin a): XF's rows 0, 1
+                alpha = np.arctan2(batch.XF[1], batch.XF[0]) if a is None else a
+                u = np.stack([alpha, b], 1).astype(np.float64)
+                if prev is not None:
+                    self._later_switch |= control_distance(u, prev) >= self.smoothing_sigma
+                prev = u
             integrate(k, *forward(a, b))
         search(self.horizon)
         return u0
