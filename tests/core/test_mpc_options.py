@@ -1,6 +1,7 @@
 """The MPC's optional cost terms (core/mpc.py MPCConfig, core/planner.py) and Gamma's uncertainty
 (core/gp.py ``forward_translation_std``): each changes the cost as documented, and off they change
-nothing (the planner with `switch_cost_horizon_m = 0` equals the old single-function MPC: tests/core/test_mpc_fast.py)."""
+nothing (the planner with ``switch_cost_horizon_m = 0`` equals the old single-function MPC:
+tests/core/test_mpc_fast.py)."""
 
 from dataclasses import replace
 
