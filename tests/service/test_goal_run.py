@@ -123,3 +123,31 @@ async def test_record_messages_are_released_after_the_record_is_written(tmp_path
     assert (tmp_path / "runs" / "g1" / "run.mcap").stat().st_size > 0 and result.record == str(run.record.folder)
     assert run.record.messages == [] and run.record.actual_xy == [] and run.record.reference_xy is None
     assert not run.record.writing
+
+
+class StuckEndpoint(FakeEndpoint):
+    """Its acquire never returns: the goal waits there until it is cancelled."""
+
+    def __init__(self):
+        super().__init__()
+        self.waiting = asyncio.Event()
+
+    async def acquire(self):
+        self.waiting.set()
+        await asyncio.sleep(60)
+
+
+async def test_a_cancel_names_who_canceled(tmp_path):
+    from unopush.service.goal_run import SERVICE_SHUTDOWN
+
+    reasons = []
+    for reason in (None, SERVICE_SHUTDOWN):
+        endpoint = StuckEndpoint()
+        run = GoalRun(GOAL, context(tmp_path / str(len(reasons)), endpoint))
+        task = run.start()
+        await asyncio.wait_for(endpoint.waiting.wait(), 10.0)
+        run.cancel() if reason is None else run.cancel(reason)
+        await asyncio.wait_for(task, 10.0)
+        assert run.result.status == "canceled"
+        reasons.append(run.result.reason)
+    assert reasons == ["canceled by a client", SERVICE_SHUTDOWN]

@@ -42,7 +42,7 @@ from unopush.protocol import (
 from unopush.service.config import ServiceConfig
 from unopush.service.context import GoalContext, Peers
 from unopush.service.endpoint import EndpointClient
-from unopush.service.goal_run import GoalRun
+from unopush.service.goal_run import SERVICE_SHUTDOWN, GoalRun
 from unopush.service.model_store import ModelStore
 from unopush.service.references import build_reference, outside_workspace
 from unopush.service.ticker import clock_decoder, make_ticker
@@ -257,7 +257,7 @@ class ControlService:
     # -- shutdown ---------------------------------------------------------------------------------------
     async def shutdown(self) -> None:
         for run in self.active():
-            run.cancel()
+            run.cancel(SERVICE_SHUTDOWN)
         pending = [r.task for r in self.goals.values() if r.task is not None and not r.task.done()]
         if pending:
             await asyncio.wait(pending, timeout=5.0)

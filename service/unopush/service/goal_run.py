@@ -33,6 +33,9 @@ from unopush.service.timing import percentile
 
 log = logging.getLogger(__name__)
 
+CANCELED_BY_CLIENT = "canceled by a client"
+SERVICE_SHUTDOWN = "canceled: the service is shutting down (SIGINT or SIGTERM)"
+
 # at most this many ticks (3 s at 20 Hz) are given to the final retract
 RETRACT_TICKS = 60
 
@@ -51,6 +54,7 @@ class GoalRun:
         self.state = "accepted"
         self.reason = ""
         self.abort_reason: str | None = None
+        self.cancel_reason = CANCELED_BY_CLIENT
         self.result: GoalResult | None = None
         self.done = asyncio.Event()
         self.task: asyncio.Task | None = None
@@ -78,8 +82,11 @@ class GoalRun:
         if self.abort_reason is None:
             self.abort_reason = reason
 
-    def cancel(self) -> None:
+    def cancel(self, reason: str = CANCELED_BY_CLIENT) -> None:
+        """Cancel the goal's task; ``reason`` becomes the ``canceled`` result's reason (the service's
+        own shutdown says so instead of blaming a client)."""
         if self.task is not None and not self.task.done():
+            self.cancel_reason = reason
             self.task.cancel()
 
     def _stop_reason(self) -> str | None:
@@ -122,7 +129,7 @@ class GoalRun:
                 mae_mm, max_mm = await self._track(ticker, models, rng)
             status, reason = "succeeded", ""
         except asyncio.CancelledError:
-            status, reason = "canceled", "canceled by a client"
+            status, reason = "canceled", self.cancel_reason
             _uncancel()
         except (SafetyStop, EndpointError, ModelError) as exc:
             status, reason = "aborted", str(exc)
@@ -187,7 +194,7 @@ class GoalRun:
         if self.done.is_set():
             return
         if isinstance(exc, asyncio.CancelledError) or exc is None:
-            status, reason = "canceled", "canceled by a client"
+            status, reason = "canceled", self.cancel_reason
         else:
             log.error("goal %s ended without a result: %r", self.goal.goal_id, exc)
             status, reason = "aborted", clip(f"internal error: {type(exc).__name__}: {exc}")
