@@ -60,7 +60,8 @@ def test_main_runs_the_quick_cells_of_one_seed_and_prints_the_json_last(monkeypa
 def test_a_tiny_study_runs_through_the_stack_and_writes_its_files(tmp_path):
     from unopush.bench.study_named import run_study, write_outputs
 
-    cell = Cell("A", 2, 5, 10, 5, {"kind": "circle", "radius_m": 0.05})  # N=3 loses A off the table
+    # N = 10 (the paper's): with N = 3, and since the horizon switch charge with N = 5, A leaves the table
+    cell = Cell("A", 2, 10, 10, 5, {"kind": "circle", "radius_m": 0.05})
     opts = StackOptions(store=tmp_path / "models", runs=tmp_path / "runs", timeout_s=120.0)
     rows = run_study([cell], opts)
     result = write_outputs(STUDIES["mpc"], rows, {"command": "test", "seeds": [0], "objects": ["A"]}, tmp_path)

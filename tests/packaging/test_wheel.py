@@ -12,6 +12,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import time
 import uuid
 import zipfile
 from pathlib import Path
@@ -67,6 +68,19 @@ def installed(tmp_path_factory) -> tuple[Path, Path, dict[str, str]]:
     return bin_dir, work, env
 
 
+def _learn_once_a_pose_is_in(argv: list[str], *, cwd: Path, env: dict[str, str], within_s: float = 30.0) -> str:
+    """The learning's stdout. `up` is ready when its processes are, which can be a moment before the sim's
+    first object pose reaches the service: a goal then is refused `not_ready`, and a client sends it again."""
+    deadline = time.monotonic() + within_s
+    while True:
+        proc = subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
+        if proc.returncode == 0 or '"not_ready"' not in proc.stdout or time.monotonic() > deadline:
+            assert proc.returncode == 0, (
+                f"{argv} exited {proc.returncode}:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+            return proc.stdout
+        time.sleep(0.5)
+
+
 def test_the_installed_wheel_runs_the_sim_stack_and_a_goal_from_outside_the_checkout(installed):
     bin_dir, work, env = installed
     where = _run([str(bin_dir / "python"), "-c", "import unopush, unopush_sim; print(unopush.__file__)"],
@@ -82,8 +96,8 @@ def test_the_installed_wheel_runs_the_sim_stack_and_a_goal_from_outside_the_chec
     try:
         status = _run([str(bin_dir / "unopush"), "status", *zenoh], cwd=work, env=env).stdout
         assert "service" in status and "endpoint" in status
-        learned = _run([str(bin_dir / "unopush"), "learn", *zenoh, "--pushes", "3", "--save-as", "wheel-x", "--json",
-                        "--quiet"], cwd=work, env=env).stdout
+        learned = _learn_once_a_pose_is_in([str(bin_dir / "unopush"), "learn", *zenoh, "--pushes", "3", "--save-as",
+                                            "wheel-x", "--json", "--quiet"], cwd=work, env=env)
         assert json.loads(learned.strip().splitlines()[-1])["status"] == "succeeded"
         os.kill(up.proc.pid, signal.SIGINT)
         assert up.proc.wait(30) == 0, up.output()

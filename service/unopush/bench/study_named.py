@@ -46,7 +46,9 @@ __doc__ = __doc__.format(
 class Progress:
     """Runs done / total with an ETA on stderr: one rewritten line on a terminal, plain lines otherwise."""
 
-    def __init__(self, total: int, stream=sys.stderr, clock=time.monotonic):
+    def __init__(self, total: int, stream=None, clock=time.monotonic):
+        # sys.stderr looked up now, not at import: a test harness may have swapped (and closed) it since
+        stream = sys.stderr if stream is None else stream
         self.total, self.done, self.stream, self.clock = total, 0, stream, clock
         self.start, self.lock = clock(), threading.Lock()
         self.tty = getattr(stream, "isatty", lambda: False)()
