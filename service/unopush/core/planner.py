@@ -47,8 +47,6 @@ class SamplingPlanner:
 
     def __init__(self, reference, cfg: MPCConfig, smoothing_sigma: float = SMOOTHING_SIGMA_RAD):
         self.smoothing_sigma = float(smoothing_sigma)  # Alg. 5's sigma: the switch cost's test
-        # (Q,) a later control failed that test (switch_cost_horizon_m): set by plan, read by score
-        self._later_switch: np.ndarray | None = None
         self.reference = reference if isinstance(reference, PreparedReference) else PreparedReference(reference)
         self.cfg = cfg
         self.samples, self.horizon = int(cfg.samples), int(cfg.horizon)
@@ -98,12 +96,13 @@ class SamplingPlanner:
         return U
 
     def score(self, batch: RolloutBatch, j0: int, u0: np.ndarray, u_prev: np.ndarray | None,
-              risk: np.ndarray | None = None) -> np.ndarray:
+              risk: np.ndarray | None = None, later_switch: np.ndarray | None = None) -> np.ndarray:
         """Rollout costs ``(Q,)`` (m, float64): sum_k min_j Delta(Y_j, X_k), k = 1..L, plus the
         progress shortfall (``cost="progress"``), the switch cost of first controls ``u0 (Q, 2)``
-        failing the smoothening test against ``u_prev``, the change cost and the risk term (``risk``:
-        Gamma's translation std (m) at ``u0``, or None). Takes the square roots of ``batch.dmin``
-        in place when the windows were searched squared."""
+        failing the smoothening test against ``u_prev`` (or of rollouts with ``later_switch`` (Q,)
+        set: a later control failed it, ``switch_cost_horizon_m``), the change cost and the risk term
+        (``risk``: Gamma's translation std (m) at ``u0``, or None). Takes the square roots of
+        ``batch.dmin`` in place when the windows were searched squared."""
         cfg, s = self.cfg, self.reference.arc_length
         if not batch.aw:
             np.sqrt(batch.dmin, out=batch.dmin)
@@ -116,8 +115,8 @@ class SamplingPlanner:
             raise ValueError(f"unknown MPC cost {cfg.cost!r}")
         if u_prev is not None and cfg.switch_cost_m:
             switched = control_distance(u0, u_prev) >= self.smoothing_sigma
-            if self._later_switch is not None:
-                switched |= self._later_switch
+            if later_switch is not None:
+                switched |= later_switch
             cost += cfg.switch_cost_m * switched
         if u_prev is not None and cfg.change_cost_m:
             cost += cfg.change_cost_m * control_distance(u0, u_prev)
@@ -149,9 +148,8 @@ class SamplingPlanner:
         data = getattr(getattr(model, "dataset", None), "controls", None) if cfg.data_candidates else None
         track = bool(up is not None and cfg.switch_cost_m and cfg.switch_cost_horizon_m > 0
                      and np.hypot(*(pose[:2] - ref.points[j0, :2])) <= cfg.switch_cost_horizon_m)
-        self._later_switch = np.zeros(self.samples, bool) if track else None
-        u0 = self._roll_out(batch, up, data)
-        cost = self.score(batch, j0, u0, up, self._risk(model, u0))
+        u0, later_switch = self._roll_out(batch, up, data, track)
+        cost = self.score(batch, j0, u0, up, self._risk(model, u0), later_switch)
         if reachable is not None and cfg.unreachable_cost_m:
             cost += cfg.unreachable_cost_m * ~np.asarray(reachable(u0.astype(np.float64)), bool)
         q = int(np.argmin(cost))
@@ -165,14 +163,16 @@ class SamplingPlanner:
         std = getattr(model, "forward_translation_std", None) if self.cfg.risk_weight else None
         return None if std is None else std(u0.astype(np.float64))
 
-    def _roll_out(self, batch: RolloutBatch, u_prev: np.ndarray | None, data: np.ndarray | None = None) -> np.ndarray:
+    def _roll_out(self, batch: RolloutBatch, u_prev: np.ndarray | None, data: np.ndarray | None = None,
+                  track_switches: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         """Advance the batch over the horizon; returns the first controls ``(Q, 2)`` (``data``: see
-        ``first_controls``)."""
+        ``first_controls``) and, with ``track_switches``, ``(Q,)`` whether a later control of each
+        rollout failed the smoothening test against the one before it (else None)."""
         # the phases as bound methods, looked up once (the loop runs them L times)
         search, desire, inverse, forward, integrate = (batch.search_windows, batch.desired_motion,
                                                        batch.inverse_model, batch.forward_model, batch.integrate)
         u0 = prev = None
-        track = self._later_switch is not None
+        later_switch = np.zeros(self.samples, bool) if track_switches else None
         for k in range(self.horizon):
             if k > 0:
                 search(k)
@@ -181,16 +181,16 @@ class SamplingPlanner:
             if k == 0:
                 u0 = self.first_controls(a, b, u_prev, data)
                 a, b = u0[:, 0], u0[:, 1]
-            if track:
+            if later_switch is not None:
                 # the kernel path keeps later alphas only as Gamma's features (cos a, sin a): XF's rows 0, 1
                 alpha = np.arctan2(batch.XF[1], batch.XF[0]) if a is None else a
-                u = np.stack([alpha, b], 1).astype(np.float64)
+                u = np.stack([alpha, b], 1).astype(np.float64, copy=False)
                 if prev is not None:
-                    self._later_switch |= control_distance(u, prev) >= self.smoothing_sigma
+                    later_switch |= control_distance(u, prev) >= self.smoothing_sigma
                 prev = u
             integrate(k, *forward(a, b))
         search(self.horizon)
-        return u0
+        return u0, later_switch
 
     def _batch(self, model) -> RolloutBatch:
         """The one place choosing the model path: the kernel path for a ``KernelRolloutModel`` (its
