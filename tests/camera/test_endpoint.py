@@ -108,11 +108,14 @@ def test_folder_replay_gives_the_sidecar_the_rendered_poses(router_endpoint, ses
         assert (info.camera, info.width, info.height) == ("top", 640, 480)
         assert (info.fx, info.fy, info.cx, info.cy) == (600.0, 600.0, 319.5, 239.5)
         assert np.allclose(info.table_from_camera, CAM.table_from_camera.ravel()) and info.distortion == [0.0] * 5
-    errors = []
+    errors, stamps_checked = [], 0
     for payload, _ in poses.items:
         pose = decode(ObjectPose, payload)
-        assert pose.stamp_s == headers[pose.seq].stamp_s  # the pose carries its frame's capture stamp
+        if pose.seq in headers:  # DROP may lose a frame on our link that still reached the sidecar
+            assert pose.stamp_s == headers[pose.seq].stamp_s  # the pose carries its frame's capture stamp
+            stamps_checked += 1
         errors.append(pose_error(pose, TRUTH[pose.seq % len(TRUTH)]))
+    assert stamps_checked >= len(TRUTH) - 1, (stamps_checked, sorted(headers))
     assert max(e[0] for e in errors) < 1.0 and max(e[1] for e in errors) < 0.5, errors
     assert len(status) == 1 and status[0].component == "camera" and status[0].state == "running"
     assert status[0].counters["frames"] >= 1 and status[0].detail["camera_info"] == "ok"
