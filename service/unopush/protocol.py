@@ -566,6 +566,7 @@ class GoalFeedback(Message):
     mae_mm: Finite
     pose: Point3
     compute_ms: Finite
+    tick_late_ms: Finite | None = None  # wall clock: how late this tick woke after its slot; None in lockstep
 
 
 class GoalResult(Message):

@@ -32,8 +32,10 @@ def test_a_two_minute_soak_reports_goals_timing_and_memory(tmp_path):
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["bench"] == "soak" and out["minutes"] == 2
     assert out["goals"] >= 1 and out["failed"] == 0, out
-    for key in ("overruns", "jitter_p99_ms", "jitter_max_ms"):
+    for key in ("overruns", "jitter_p50_ms", "jitter_p99_ms", "jitter_max_ms", "feedback_gap_max_ms"):
         assert isinstance(out[key], int | float) and out[key] >= 0, out
+    # every tick's lateness came with its feedback (a 3 cm circle is hundreds of ticks)
+    assert out["ticks_timed"] >= 100 and out["jitter_p50_ms"] <= out["jitter_p99_ms"] <= out["jitter_max_ms"], out
     assert set(out["rss_mb"]) == set(CHILDREN) == set(out["rss_growth_pct"]), out
     for name in CHILDREN:
         assert out["rss_mb"][name]["first_goal"] > 0 and out["rss_mb"][name]["end"] > 0, out

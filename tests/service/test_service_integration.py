@@ -119,6 +119,7 @@ async def test_feedback_flows_a_second_goal_is_busy_and_cancel_stops_the_pusher(
         seen = [await asyncio.wait_for(feedback.get(), 10.0) for _ in range(20)]
         assert [f["tick"] for f in seen] == sorted(f["tick"] for f in seen)
         assert {f["state"] for f in seen} <= {"tracking"} and all(f["goal_id"] == first["goal_id"] for f in seen)
+        assert all(f["tick_late_ms"] is None for f in seen)  # lockstep: sim time waits for the loop
         detail = (await client.query(stack.keys.status("service")))["detail"]
         assert detail["active_goal"] == first["goal_id"] and detail["rollout_precision"] == "float32"
         second = await client.send(goal(models={"source": "model", "name": learned}))
@@ -181,6 +182,7 @@ async def test_realtime_goal_aborts_when_poses_go_stale(tmp_path):
         assert (await client.send(g))["accepted"]
         first = await asyncio.wait_for(feedback.get(), 10.0)
         assert first["state"] == "exploring"
+        assert first["tick_late_ms"] >= 0.0  # the wall clock: every tick says how late the loop woke
         s.sim.signal(signal.SIGSTOP)
         frozen = time.monotonic()
         try:
@@ -189,6 +191,8 @@ async def test_realtime_goal_aborts_when_poses_go_stale(tmp_path):
         finally:
             s.sim.signal(signal.SIGCONT)
         assert result.status == "aborted"
+        assert result.timing["tick_lateness_ms_max"] >= result.timing["tick_lateness_ms_p99"] >= 0.0, result.timing
+        assert result.timing["tick_overruns"] >= 0.0
         # whichever safety rule fires first: stale poses (0.3 s), an unanswered command (1 s), or the
         # endpoint's liveliness lease (~0.75 s)
         assert any(w in result.reason for w in ("stale", "did not answer", "disappeared")), result.reason

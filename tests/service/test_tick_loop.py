@@ -39,6 +39,9 @@ class _Ticker:
     def done(self, tick: Tick) -> None:
         pass
 
+    def restart(self) -> None:
+        pass
+
 
 class _Stepper:
     def __init__(self, done_after: int = 10**9):

@@ -8,13 +8,18 @@ of wall time have passed (the goal running then is finished): small circles abou
 spec (``models: {"source": "analytic", ...}``: nothing to learn). When the object has drifted more
 than 5 cm from the table centre it is reset there before the next goal.
 
-Measured: goals run and failed (an aborted or rejected goal, with its reason); the tick timing from
-``status/service`` polled every second while a goal runs (``overruns``: the sum over goals of the
-largest ``tick_overruns`` seen during the goal; ``jitter_p99_ms``: the largest
-``tick_lateness_ms_p99`` seen, each a p99 over the service's last 200 ticks); ``jitter_max_ms``: the
+Measured: goals run and failed (an aborted or rejected goal, with its reason); the tick timing:
+``jitter_p50_ms``, ``jitter_p99_ms``, ``jitter_max_ms`` over every tick of every goal, from each tick's
+``GoalFeedback.tick_late_ms`` (how late the service's loop woke after the tick's slot; a tick whose
+feedback was lost is missing from them, ``ticks_timed`` says how many are in); ``overruns``: the sum
+over goals of each goal's ``tick_overruns`` (its result; the largest value the status polls saw
+otherwise); ``jitter_p99_window_max_ms``: the largest ``tick_lateness_ms_p99`` of ``status/service``
+polled every second (each a p99 over the service's last 200 ticks); ``feedback_gap_max_ms``: the
 largest gap between two consecutive ticks' feedback at this client minus the loop period (so it also
 holds compute-time variation and transport); the resident memory of each child with its descendants
-(``/proc/<pid>/status`` VmRSS) at the end of the first goal and at the end, and its growth in %.
+(``/proc/<pid>/status`` VmRSS) at the end of the first goal and at the end, and its growth in %;
+``service_rss_mb_by_goal``: the service's own ``rss_mb`` (its status) last polled during each goal,
+to tell a plateau from a leak.
 
 The last stdout line is one JSON object ``{"bench": "soak", "minutes": ..., "goals": ..., "failed": ...,
 "overruns": ..., "jitter_p99_ms": ..., "jitter_max_ms": ..., "rss_mb": {...}, "rss_growth_pct": {...},
@@ -34,6 +39,8 @@ import time
 import uuid
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from unopush.bench.rss import tree_rss_mb
 from unopush.client.common import Client
 from unopush.errors import UnoPushError
@@ -50,10 +57,13 @@ LOOP_PERIOD_S = 0.05           # s, the service's default 20 Hz loop
 
 @dataclass
 class Timing:
-    """Tick timing collected while goals run (status polls and feedback arrival times)."""
+    """Tick timing collected while goals run: every tick's lateness from its feedback, the status polls
+    (overruns) and feedback arrival times."""
 
     overruns_by_goal: dict[str, int] = field(default_factory=dict)
-    lateness_p99_ms: list[float] = field(default_factory=list)
+    lateness_p99_ms: list[float] = field(default_factory=list)   # windowed p99s of the status polls
+    late_ms: list[float] = field(default_factory=list)           # every tick's GoalFeedback.tick_late_ms
+    service_rss_mb: dict[str, float] = field(default_factory=dict)  # goal -> the service's rss_mb last polled
     max_gap_s: float = 0.0
     _last: tuple[str, int, float] | None = None  # goal, tick, arrival of the last feedback
 
@@ -63,22 +73,38 @@ class Timing:
             return
         overruns = int(status.get("counters", {}).get("tick_overruns", 0))
         self.overruns_by_goal[goal] = max(self.overruns_by_goal.get(goal, 0), overruns)
+        rss = status.get("timing", {}).get("rss_mb")
+        if rss is not None and math.isfinite(rss):
+            self.service_rss_mb[goal] = round(float(rss), 1)
         p99 = status.get("timing", {}).get("tick_lateness_ms_p99")
         if p99 is not None and math.isfinite(p99) and p99 > 0.0:
             self.lateness_p99_ms.append(float(p99))
 
+    def on_result(self, result: GoalResult) -> None:
+        """A goal's own overrun count (exact, where the status polls can miss its last second)."""
+        overruns = result.timing.get("tick_overruns")
+        if overruns is not None:
+            self.overruns_by_goal[result.goal_id] = max(self.overruns_by_goal.get(result.goal_id, 0), int(overruns))
+
     def on_feedback(self, feedback: GoalFeedback) -> None:
         now = time.monotonic()
+        if feedback.tick_late_ms is not None:
+            self.late_ms.append(float(feedback.tick_late_ms))
         last = self._last
         if last is not None and last[0] == feedback.goal_id and feedback.tick == last[1] + 1:
             self.max_gap_s = max(self.max_gap_s, now - last[2])
         self._last = (feedback.goal_id, feedback.tick, now)
 
     def summary(self) -> dict:
+        late = np.asarray(self.late_ms)
+        pct = (lambda q: round(float(np.percentile(late, q)), 3)) if late.size else (lambda q: None)  # noqa: E731
         return {"overruns": sum(self.overruns_by_goal.values()),
-                "jitter_p99_ms": round(max(self.lateness_p99_ms, default=0.0), 2),
-                "jitter_max_ms": round(max(self.max_gap_s - LOOP_PERIOD_S, 0.0) * 1e3, 2),
-                "status_samples": len(self.lateness_p99_ms)}
+                "jitter_p50_ms": pct(50), "jitter_p99_ms": pct(99),
+                "jitter_max_ms": round(float(late.max()), 3) if late.size else None, "ticks_timed": int(late.size),
+                "jitter_p99_window_max_ms": round(max(self.lateness_p99_ms, default=0.0), 2),
+                "feedback_gap_max_ms": round(max(self.max_gap_s - LOOP_PERIOD_S, 0.0) * 1e3, 2),
+                "status_samples": len(self.lateness_p99_ms),
+                "service_rss_mb_by_goal": list(self.service_rss_mb.values())}
 
 
 class StatusPoller:
@@ -188,6 +214,7 @@ def _one_goal(client: Client, index: int, args, spec: dict, timing: Timing, run:
             handle.cancel_quietly(wait_s=5.0)
             raise
     run.goals += 1
+    timing.on_result(result)
     if result.status != "succeeded":
         run.failures.append({"goal": goal["goal_id"], "reason": f"{result.status}: {result.reason}"})
     elif result.mae_mm is not None:

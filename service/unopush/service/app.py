@@ -46,7 +46,7 @@ from unopush.service.goal_run import SERVICE_SHUTDOWN, GoalRun
 from unopush.service.model_store import ModelStore
 from unopush.service.references import build_reference, outside_workspace
 from unopush.service.ticker import clock_decoder, make_ticker
-from unopush.service.timing import percentile
+from unopush.service.timing import RECENT, newest_values, percentile
 from unopush.transport.aio import AsyncZenoh
 
 log = logging.getLogger(__name__)
@@ -216,11 +216,14 @@ class ControlService:
     # -- status ----------------------------------------------------------------------------------------
     def status(self) -> ComponentStatus:
         runs = self.active()
-        compute = [m for g in self.goals.values() for m in g.loop.compute_ms.recent]
-        ages = [m for g in self.goals.values() for m in g.loop.pose_age_ms.recent]
-        latency = self.endpoint.recent_latencies(200)
+        # the newest RECENT ticks (the running goal's, then the goals before it): the status runs on the
+        # event loop every second, and over 100 kept goals' values it took milliseconds and made ticks late
+        goals = list(self.goals.values())
+        compute = newest_values([g.loop.compute_ms for g in goals])
+        ages = newest_values([g.loop.pose_age_ms for g in goals])
+        latency = self.endpoint.recent_latencies(RECENT)
         tickers = [r.ticker for r in runs if r.ticker is not None]
-        late = [m for t in tickers if t.lateness_ms is not None for m in t.lateness_ms.recent]
+        late = newest_values([t.lateness_ms for t in tickers if t.lateness_ms is not None])
         return ComponentStatus(
             component="service", state="running" if runs else "idle", version=__version__, pid=os.getpid(),
             uptime_s=time.monotonic() - self.started,

@@ -36,6 +36,10 @@ class LoopConfig:
     # arithmetic of the MPC rollouts; float32 only while the models pass a per-fit check against
     # float64 (unopush.core.gp.PushModels.rollout_kernels), float64 otherwise
     rollout_precision: Literal["float32", "float64"] = "float32"
+    # process settings of `unopush serve` (unopush.service.process_tuning): how long a thread may hold
+    # the GIL before the event loop gets it (s; Python's default 0.005), and glibc's malloc arenas (0: default)
+    gil_switch_interval_s: float = 0.001
+    malloc_arena_max: int = 2
 
     @property
     def tick_s(self) -> float:
@@ -76,6 +80,8 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
         config = merge(config, layer)
     if config.loop.rate_hz <= 0 or config.loop.pose_stale_s <= 0:
         raise ConfigError("loop.rate_hz and loop.pose_stale_s must be positive")
+    if not 0 < config.loop.gil_switch_interval_s <= 0.1 or config.loop.malloc_arena_max < 0:
+        raise ConfigError("loop.gil_switch_interval_s must be in (0, 0.1] s and loop.malloc_arena_max >= 0")
     if config.controller.mpc.cost not in MPC_COSTS:
         raise ConfigError(f"controller.mpc.cost: expected one of {MPC_COSTS}, got {config.controller.mpc.cost!r}")
     return config

@@ -168,11 +168,16 @@ class GoalRun:
 
     def _timing(self) -> dict[str, float]:
         loop = self.loop
-        return {
+        timing = {
             "compute_ms_p50": loop.compute_ms.percentile(50), "compute_ms_p99": loop.compute_ms.percentile(99),
             "pose_age_ms_p50": loop.pose_age_ms.percentile(50),
             "command_ms_p50": percentile(self.ctx.endpoint.recent_latencies(max(loop.ticks, 1)), 50),
         }
+        late = None if self.ticker is None else self.ticker.lateness_ms
+        if late is not None and late.count:  # the wall clock only
+            timing.update(tick_lateness_ms_p50=late.percentile(50), tick_lateness_ms_p99=late.percentile(99),
+                          tick_lateness_ms_max=late.max, tick_overruns=float(self.ticker.overruns))
+        return timing
 
     async def _publish(self, status: str, reason: str, mae_mm: float | None, max_mm: float | None,
                        model_name: str | None) -> None:
@@ -206,6 +211,10 @@ class GoalRun:
         """Make ``result`` the goal's end (never raises): kept for queries, published, memory released."""
         self.result = result
         self.record.release()  # a finished goal keeps its result, not its thousands of record messages
+        for series in (self.loop.compute_ms, self.loop.pose_age_ms,
+                       None if self.ticker is None else self.ticker.lateness_ms):
+            if series is not None:
+                series.release()  # nor the reservoirs its percentiles came from (192 KB a goal)
         try:
             self.ctx.az.put(self.ctx.keys.goal_result(self.goal.goal_id), result.to_bytes())
         except Exception:  # noqa: BLE001 - a closing session: the goal/result queryable still has it
@@ -217,6 +226,7 @@ class GoalRun:
         seq = await self.ctx.endpoint.retract()
         if seq is None or ticker is None:
             return
+        ticker.restart()
         for _ in range(RETRACT_TICKS):
             try:
                 tick = await ticker.next()

@@ -20,6 +20,7 @@ from unopush.errors import UnoPushError
 from unopush.paths import default_runs_dir, default_store_dir, user_path
 from unopush.service.app import ControlService
 from unopush.service.config import ServiceConfig, load_config
+from unopush.service.process_tuning import freeze_startup_heap, tune_before_start
 from unopush.transport.aio import AsyncZenoh
 from unopush.transport.session import ZenohConfig, open_session
 from unopush.typed_config import read_json
@@ -90,6 +91,7 @@ async def serve(config) -> None:
     az = AsyncZenoh(session, loop)
     service = ControlService(az, config)
     service.declare()
+    freeze_startup_heap()
     heartbeat = asyncio.create_task(service.heartbeat())
     log.info("service up on %s prefix %s (%s clock)", config.zenoh.describe(), config.prefix, config.loop.clock)
     print(f"READY service {config.prefix}", flush=True)
@@ -106,6 +108,7 @@ def main(argv: list[str]) -> int:
     logging.basicConfig(level=args.log_level, format="%(asctime)s service %(levelname)s %(name)s: %(message)s")
     try:
         config = load_config(args.service_config, {**default_dirs(args.service_config), **overrides(args)})
+        tune_before_start(config.loop.gil_switch_interval_s, config.loop.malloc_arena_max)
         asyncio.run(serve(config))
     except UnoPushError as exc:
         log.error("%s", exc)

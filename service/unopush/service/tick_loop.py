@@ -72,6 +72,7 @@ class TickLoop:
                     reoptimiser: Reoptimiser | None = None) -> None:
         """Tick ``stepper`` until it is done; its failure, a stop reason or a safety rule raises
         ``SafetyStop``. ``phase`` ("exploring" or "tracking") is the goal state the feedback reports."""
+        ticker.restart()
         try:
             await self._drive(stepper, ticker, phase, reoptimiser)
         finally:
@@ -234,6 +235,6 @@ class TickLoop:
         fb = GoalFeedback(goal_id=self.goal_id, state=phase, tick=tick.index, pushes=out.pushes_done,
                           progress=float(out.progress), error_mm=float(out.error_m) * 1e3,
                           mae_mm=self._error_sum_m / max(self._error_n, 1) * 1e3, pose=[pose.x, pose.y, pose.theta],
-                          compute_ms=self.compute_ms.last)
+                          compute_ms=self.compute_ms.last, tick_late_ms=tick.late_ms)
         self.record.log("/feedback", fb)
         self.ctx.az.put(self.ctx.keys.goal_feedback(self.goal_id), fb.to_bytes())

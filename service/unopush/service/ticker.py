@@ -21,6 +21,7 @@ class Tick:
     index: int
     time_s: float          # wall time (monotonic) or sim time
     lockstep: bool
+    late_ms: float | None = None  # wall clock: how late the loop woke after the tick's slot (None in lockstep)
 
 
 class Ticker(Protocol):
@@ -32,6 +33,13 @@ class Ticker(Protocol):
 
     async def next(self) -> Tick: ...
     def done(self, tick: Tick) -> None: ...
+    def restart(self) -> None: ...
+
+
+# the last part of a wall-clock tick's wait is slept on the OS timer, not in the event loop: epoll
+# rounds its timeout up to whole milliseconds (a tick woke 0.5 ms late on average, up to 1 ms), while
+# time.sleep wakes within tens of microseconds. It holds the event loop for at most this long (s).
+PRECISE_WAIT_S = 0.002
 
 
 class WallTicker:
@@ -44,14 +52,25 @@ class WallTicker:
         self.overruns = 0
         self.lateness_ms: TimingSeries | None = TimingSeries()
 
+    def restart(self) -> None:
+        """The loop starts (again) now, after work between phases (models, a GP fit, the wind-down):
+        slots count from here, and the pause is not an overrun."""
+        self._next = time.monotonic()
+
     async def next(self) -> Tick:
         now = time.monotonic()
         if self._next < now - self.period:
             self.overruns += 1
             self._next = now  # fell behind: resynchronise instead of firing a burst
-        await asyncio.sleep(max(0.0, self._next - now))
-        self.lateness_ms.add(max(time.monotonic() - self._next, 0.0) * 1e3)
-        tick = Tick(self._index, self._next, lockstep=False)
+        coarse_s = self._next - now - PRECISE_WAIT_S
+        if coarse_s > 0.0:
+            await asyncio.sleep(coarse_s)
+        remaining_s = self._next - time.monotonic()
+        if remaining_s > 0.0:
+            time.sleep(remaining_s)  # at most PRECISE_WAIT_S on the event loop, for a wake-up on time
+        late_ms = max(time.monotonic() - self._next, 0.0) * 1e3
+        self.lateness_ms.add(late_ms)
+        tick = Tick(self._index, self._next, lockstep=False, late_ms=late_ms)
         self._next += self.period
         self._index += 1
         return tick
@@ -80,6 +99,9 @@ class LockstepTicker:
             raise SafetyStop(f"no lockstep clock tick for {self.timeout_s:.1f} s (simulator gone?)")
         self._last = clock.tick
         return Tick(clock.tick, clock.sim_time_s, lockstep=True)
+
+    def restart(self) -> None:
+        pass  # the simulator's clock waits for the loop
 
     def done(self, tick: Tick) -> None:
         self.az.put(self.keys.clock_ack, ClockAck(tick=tick.index, client_id=self.client_id).to_bytes())
