@@ -35,3 +35,18 @@ def test_the_settings_reach_the_interpreter():
 def test_out_of_range_settings_are_refused(loop):
     with pytest.raises(ConfigError):
         load_config(None, {"loop": loop})
+
+
+def test_returning_the_free_heap_gives_freed_pages_back():
+    out = _in_fresh_python(
+        "import json\n"
+        "from unopush.service.process_tuning import return_free_heap\n"
+        "def rss():\n"
+        "    return int(open('/proc/self/statm').read().split()[1]) * 4096 / 1e6\n"
+        "blocks = [bytearray(1000) for _ in range(200_000)]  # 200 MB in small blocks: the heap, not mmap\n"
+        "keep = blocks[::1000]\n"
+        "del blocks\n"
+        "before = rss()\n"
+        "return_free_heap()\n"
+        "print(json.dumps({'before': before, 'after': rss()}))\n")
+    assert out["after"] < out["before"] - 50, out  # most of the freed 200 MB left the resident set

@@ -30,3 +30,22 @@ async def test_a_pause_between_phases_is_not_an_overrun_and_ticks_wake_on_their_
     assert [round((t.time_s - ticks[0].time_s) / 0.05, 6) for t in ticks] == [0, 1, 2, 3, 4, 5]
     # the last 2 ms of each wait are slept on the OS timer: no tick waits for epoll's whole milliseconds
     assert all(t.late_ms is not None and t.late_ms >= 0.0 for t in ticks)
+
+
+def test_each_phase_falls_in_step_with_the_pose_stream():
+    age = {"s": 0.032}  # the newest pose arrived 32 ms ago
+    ticker = WallTicker(rate_hz=20.0, pose_age_s=lambda: age["s"], pose_offset_s=0.01)
+    before = time.monotonic()
+    ticker.restart()
+    arrival = before - 0.032
+    # the first slot: 10 ms after the next arrival of a 20 Hz stream (within the few µs restart took)
+    assert abs(ticker._next - (arrival + 0.05 + 0.01)) < 0.002
+    age["s"] = 0.004  # a pose 4 ms old: the slot 6 ms from now, in this period
+    before = time.monotonic()
+    ticker.restart()
+    assert abs(ticker._next - (before + 0.006)) < 0.002
+    for stale in (None, 0.5):  # no pose yet, or the stream stopped: slots count from now
+        age["s"] = stale
+        before = time.monotonic()
+        ticker.restart()
+        assert before <= ticker._next <= time.monotonic()

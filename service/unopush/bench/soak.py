@@ -18,8 +18,7 @@ polled every second (each a p99 over the service's last 200 ticks); ``feedback_g
 largest gap between two consecutive ticks' feedback at this client minus the loop period (so it also
 holds compute-time variation and transport); the resident memory of each child with its descendants
 (``/proc/<pid>/status`` VmRSS) at the end of the first goal and at the end, and its growth in %;
-``service_rss_mb_by_goal``: the service's own ``rss_mb`` (its status) last polled during each goal,
-to tell a plateau from a leak.
+``service_rss_mb_after_goal``: the service's after every goal, to tell a plateau from a leak.
 
 The last stdout line is one JSON object ``{"bench": "soak", "minutes": ..., "goals": ..., "failed": ...,
 "overruns": ..., "jitter_p99_ms": ..., "jitter_max_ms": ..., "rss_mb": {...}, "rss_growth_pct": {...},
@@ -63,7 +62,6 @@ class Timing:
     overruns_by_goal: dict[str, int] = field(default_factory=dict)
     lateness_p99_ms: list[float] = field(default_factory=list)   # windowed p99s of the status polls
     late_ms: list[float] = field(default_factory=list)           # every tick's GoalFeedback.tick_late_ms
-    service_rss_mb: dict[str, float] = field(default_factory=dict)  # goal -> the service's rss_mb last polled
     max_gap_s: float = 0.0
     _last: tuple[str, int, float] | None = None  # goal, tick, arrival of the last feedback
 
@@ -73,9 +71,6 @@ class Timing:
             return
         overruns = int(status.get("counters", {}).get("tick_overruns", 0))
         self.overruns_by_goal[goal] = max(self.overruns_by_goal.get(goal, 0), overruns)
-        rss = status.get("timing", {}).get("rss_mb")
-        if rss is not None and math.isfinite(rss):
-            self.service_rss_mb[goal] = round(float(rss), 1)
         p99 = status.get("timing", {}).get("tick_lateness_ms_p99")
         if p99 is not None and math.isfinite(p99) and p99 > 0.0:
             self.lateness_p99_ms.append(float(p99))
@@ -103,8 +98,7 @@ class Timing:
                 "jitter_max_ms": round(float(late.max()), 3) if late.size else None, "ticks_timed": int(late.size),
                 "jitter_p99_window_max_ms": round(max(self.lateness_p99_ms, default=0.0), 2),
                 "feedback_gap_max_ms": round(max(self.max_gap_s - LOOP_PERIOD_S, 0.0) * 1e3, 2),
-                "status_samples": len(self.lateness_p99_ms),
-                "service_rss_mb_by_goal": list(self.service_rss_mb.values())}
+                "status_samples": len(self.lateness_p99_ms)}
 
 
 class StatusPoller:
@@ -181,6 +175,7 @@ class SoakRun:
     mae_mm: list[float] = field(default_factory=list)
     resets: int = 0
     rss_first_goal: dict[str, float] = field(default_factory=dict)
+    service_rss_after_goal: list[float] = field(default_factory=list)  # the service's, MB, after each goal
     rss_end: dict[str, float] = field(default_factory=dict)
     interrupted: bool = False
     interrupted_goal: str | None = None  # canceled by Ctrl-C/SIGTERM: counted neither as run nor as failed
@@ -238,8 +233,10 @@ def _soak(stack: Stack, args, timing: Timing, run: SoakRun) -> None:
                 raise UnoPushError(f"{', '.join(dead)} exited during the soak")
             run.resets += _reset_if_drifted(client)
             _one_goal(client, run.goals, args, spec, timing, run)
+            rss = _rss(stack)
+            run.service_rss_after_goal.append(rss.get("service", 0.0))
             if run.goals == 1 and not run.rss_first_goal:
-                run.rss_first_goal = _rss(stack)
+                run.rss_first_goal = rss
 
 
 def run(args) -> dict:
@@ -268,7 +265,8 @@ def _report(args, soak: SoakRun, timing: Timing, wall_s: float) -> dict:
     growth = {name: round((v["end"] - v["first_goal"]) / v["first_goal"] * 100.0, 1)
               if v["first_goal"] else None for name, v in rss.items()}
     out = {"bench": "soak", "minutes": args.minutes, "goals": soak.goals, "failed": len(soak.failures),
-           **timing.summary(), "rss_mb": rss, "rss_growth_pct": growth, "failures": soak.failures,
+           **timing.summary(), "rss_mb": rss, "rss_growth_pct": growth,
+           "service_rss_mb_after_goal": soak.service_rss_after_goal, "failures": soak.failures,
            "resets": soak.resets, "radius_m": args.radius, "wall_s": round(wall_s, 1),
            "mean_mae_mm": round(sum(soak.mae_mm) / len(soak.mae_mm), 2) if soak.mae_mm else None,
            "pose_source": "perception", "clock": "wall", "service_config": args.service_config,

@@ -81,7 +81,13 @@ class ControlService:
     def _ticker(self):
         loop = self.config.loop
         return make_ticker(loop.clock, az=self.az, keys=self.keys, client_id=self.config.client_id,
-                           rate_hz=loop.rate_hz, clock=self.clock, timeout_s=loop.lockstep_clock_timeout_s)
+                           rate_hz=loop.rate_hz, clock=self.clock, timeout_s=loop.lockstep_clock_timeout_s,
+                           pose_age_s=self._pose_age_s if loop.align_ticks_to_poses else None,
+                           pose_offset_s=loop.pose_phase_offset_s)
+
+    def _pose_age_s(self) -> float | None:
+        current = self.poses.current
+        return None if current is None else current.age_s
 
     # -- start-up ----------------------------------------------------------------------------------
     def declare(self) -> None:

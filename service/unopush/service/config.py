@@ -38,6 +38,10 @@ class LoopConfig:
     rollout_precision: Literal["float32", "float64"] = "float32"
     # process settings of `unopush serve` (unopush.service.process_tuning): how long a thread may hold
     # the GIL before the event loop gets it (s; Python's default 0.005), and glibc's malloc arenas (0: default)
+    # wall clock: each phase's ticks fall in step with the pose stream, this long after a pose arrived
+    # (the tick sees a fresh pose and wakes between the camera's frames, not during their render/detection)
+    align_ticks_to_poses: bool = True
+    pose_phase_offset_s: float = 0.01
     gil_switch_interval_s: float = 0.001
     malloc_arena_max: int = 2
 
@@ -80,6 +84,8 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
         config = merge(config, layer)
     if config.loop.rate_hz <= 0 or config.loop.pose_stale_s <= 0:
         raise ConfigError("loop.rate_hz and loop.pose_stale_s must be positive")
+    if not 0.0 <= config.loop.pose_phase_offset_s < config.loop.tick_s:
+        raise ConfigError(f"loop.pose_phase_offset_s must be in [0, {config.loop.tick_s}) s (one tick)")
     if not 0 < config.loop.gil_switch_interval_s <= 0.1 or config.loop.malloc_arena_max < 0:
         raise ConfigError("loop.gil_switch_interval_s must be in (0, 0.1] s and loop.malloc_arena_max >= 0")
     if config.controller.mpc.cost not in MPC_COSTS:

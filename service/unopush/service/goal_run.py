@@ -23,6 +23,7 @@ from unopush.protocol import Goal, GoalResult, clip
 from unopush.service.context import GoalContext
 from unopush.service.goal_config import goal_controller
 from unopush.service.models_phase import analytic_models, learn_models, load_models
+from unopush.service.process_tuning import return_free_heap
 from unopush.service.record_metadata import model_provenance
 from unopush.service.records import RunRecord, run_folder
 from unopush.service.references import build_reference, outside_workspace
@@ -191,6 +192,9 @@ class GoalRun:
             log.error("could not write the run record of %s: %s", self.goal.goal_id, exc)
             result = result.model_copy(update={"record": None})
         self._settle(result)
+        # the record's collection and release freed the goal's garbage: hand its pages back (not awaited,
+        # so neither the result nor a cancel waits for it)
+        asyncio.get_running_loop().run_in_executor(None, return_free_heap)
         log.info("goal %s %s %s mae=%s", self.goal.goal_id, status, reason, mae_mm)
 
     def settle_unexpected(self, exc: BaseException | None) -> None:

@@ -36,12 +36,25 @@ def freeze_startup_heap() -> None:
     gc.freeze()
 
 
-def _mallopt(param: int, value: int) -> None:
+def return_free_heap() -> None:
+    """Give the heap's free pages back to the system after a goal (glibc ``malloc_trim``; elsewhere
+    nothing): what a goal allocated and freed would otherwise stay resident, a few MB up and down
+    from goal to goal. Called in a worker thread (ctypes releases the GIL for the call)."""
+    libc = _libc()
+    if libc is not None and hasattr(libc, "malloc_trim"):
+        libc.malloc_trim(0)
+
+
+def _libc() -> ctypes.CDLL | None:
     name = ctypes.util.find_library("c")
     try:
-        libc = ctypes.CDLL(name) if name else None
-        ok = libc is not None and hasattr(libc, "mallopt") and libc.mallopt(param, value) == 1
+        return ctypes.CDLL(name) if name else None
     except OSError:
-        ok = False
+        return None
+
+
+def _mallopt(param: int, value: int) -> None:
+    libc = _libc()
+    ok = libc is not None and hasattr(libc, "mallopt") and libc.mallopt(param, value) == 1
     if not ok:  # not glibc (musl, macOS): the default allocator stays
         log.info("mallopt(%d, %d) not available here; the allocator keeps its defaults", param, value)

@@ -6,7 +6,9 @@ Chosen in one place (:func:`make_ticker`) from ``LoopConfig.clock``.
 from __future__ import annotations
 
 import asyncio
+import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -43,19 +45,33 @@ PRECISE_WAIT_S = 0.002
 
 
 class WallTicker:
-    """Ticks at a fixed rate of the monotonic clock; late ticks are skipped, not bunched up."""
+    """Ticks at a fixed rate of the monotonic clock; late ticks are skipped, not bunched up.
 
-    def __init__(self, rate_hz: float):
+    ``pose_age_s`` (the age of the newest pose, None before the first) puts each phase's slots
+    ``pose_offset_s`` after a pose arrival, so with a camera at the loop's rate every tick sees a
+    pose a few ms old and wakes after the camera's render and the sidecar's detection, not during
+    them (measured: docs/reliability.md, "Soak"). With a camera at another rate the phase is arbitrary,
+    as without it."""
+
+    def __init__(self, rate_hz: float, pose_age_s: Callable[[], float | None] | None = None,
+                 pose_offset_s: float = 0.0):
         self.period = 1.0 / rate_hz
         self._next = time.monotonic()
         self._index = 0
+        self._pose_age_s = pose_age_s
+        self._pose_offset_s = pose_offset_s
         self.overruns = 0
         self.lateness_ms: TimingSeries | None = TimingSeries()
 
     def restart(self) -> None:
         """The loop starts (again) now, after work between phases (models, a GP fit, the wind-down):
-        slots count from here, and the pause is not an overrun."""
-        self._next = time.monotonic()
+        slots count from here (from just after the newest pose's arrival), and the pause is not an overrun."""
+        now = time.monotonic()
+        self._next = now
+        age = None if self._pose_age_s is None else self._pose_age_s()
+        if age is not None and 0.0 <= age < 2 * self.period:  # a live pose stream to fall in step with
+            self._next = now - age + self._pose_offset_s
+            self._next += max(0, math.ceil((now - self._next) / self.period)) * self.period
 
     async def next(self) -> Tick:
         now = time.monotonic()
@@ -108,9 +124,10 @@ class LockstepTicker:
 
 
 def make_ticker(kind: str, *, az: AsyncZenoh, keys: Keys, client_id: str, rate_hz: float,
-                clock: Latest[Clock] | None, timeout_s: float) -> Ticker:
+                clock: Latest[Clock] | None, timeout_s: float,
+                pose_age_s: Callable[[], float | None] | None = None, pose_offset_s: float = 0.0) -> Ticker:
     if kind == "wall":
-        return WallTicker(rate_hz)
+        return WallTicker(rate_hz, pose_age_s, pose_offset_s)
     if kind == "lockstep":
         if clock is None:
             raise ValueError("lockstep ticker needs the clock subscription")
