@@ -40,3 +40,6 @@ def test_a_two_minute_soak_reports_goals_timing_and_memory(tmp_path):
     for name in CHILDREN:
         assert out["rss_mb"][name]["first_goal"] > 0 and out["rss_mb"][name]["end"] > 0, out
         assert isinstance(out["rss_growth_pct"][name], float), out
+        # the anonymous part (what a leak grows) is part of the resident memory
+        assert 0 < out["anon_mb"][name]["end"] <= out["rss_mb"][name]["end"], out
+    assert len(out["service_anon_mb_after_goal"]) == len(out["service_rss_mb_after_goal"]) == out["goals"], out

@@ -18,7 +18,10 @@ polled every second (each a p99 over the service's last 200 ticks); ``feedback_g
 largest gap between two consecutive ticks' feedback at this client minus the loop period (so it also
 holds compute-time variation and transport); the resident memory of each child with its descendants
 (``/proc/<pid>/status`` VmRSS) at the end of the first goal and at the end, and its growth in %;
-``service_rss_mb_after_goal``: the service's after every goal, to tell a plateau from a leak.
+``service_rss_mb_after_goal``: the service's after every goal, to tell a plateau from a leak;
+``anon_mb``, ``anon_growth_pct``, ``service_anon_mb_after_goal``: the same for ``RssAnon``, the
+anonymous part (heap, stacks) that a leak grows, without the library pages the kernel drops and
+faults back in (``unopush.bench.rss``).
 
 The last stdout line is one JSON object ``{"bench": "soak", "minutes": ..., "goals": ..., "failed": ...,
 "overruns": ..., "jitter_p99_ms": ..., "jitter_max_ms": ..., "rss_mb": {...}, "rss_growth_pct": {...},
@@ -175,15 +178,25 @@ class SoakRun:
     mae_mm: list[float] = field(default_factory=list)
     resets: int = 0
     rss_first_goal: dict[str, float] = field(default_factory=dict)
-    service_rss_after_goal: list[float] = field(default_factory=list)  # the service's, MB, after each goal
+    anon_first_goal: dict[str, float] = field(default_factory=dict)
+    service_rss_after_goal: list[float] = field(default_factory=list)   # the service's VmRSS, MB, after each goal
+    service_anon_after_goal: list[float] = field(default_factory=list)  # and its RssAnon
     rss_end: dict[str, float] = field(default_factory=dict)
+    anon_end: dict[str, float] = field(default_factory=dict)
     interrupted: bool = False
     interrupted_goal: str | None = None  # canceled by Ctrl-C/SIGTERM: counted neither as run nor as failed
     error: str | None = None
 
 
-def _rss(stack: Stack) -> dict[str, float]:
-    return {c.name: round(tree_rss_mb(c.proc.pid), 1) for c in stack.children}
+def _rss(stack: Stack, field: str = "VmRSS") -> dict[str, float]:
+    return {c.name: round(tree_rss_mb(c.proc.pid, field), 1) for c in stack.children}
+
+
+def _growth(first: dict[str, float], end: dict[str, float]) -> tuple[dict, dict]:
+    mb = {name: {"first_goal": first.get(name), "end": value} for name, value in end.items()}
+    pct = {name: round((v["end"] - v["first_goal"]) / v["first_goal"] * 100.0, 1) if v["first_goal"] else None
+           for name, v in mb.items()}
+    return mb, pct
 
 
 def _one_goal(client: Client, index: int, args, spec: dict, timing: Timing, run: SoakRun) -> None:
@@ -233,10 +246,11 @@ def _soak(stack: Stack, args, timing: Timing, run: SoakRun) -> None:
                 raise UnoPushError(f"{', '.join(dead)} exited during the soak")
             run.resets += _reset_if_drifted(client)
             _one_goal(client, run.goals, args, spec, timing, run)
-            rss = _rss(stack)
+            rss, anon = _rss(stack), _rss(stack, "RssAnon")
             run.service_rss_after_goal.append(rss.get("service", 0.0))
+            run.service_anon_after_goal.append(anon.get("service", 0.0))
             if run.goals == 1 and not run.rss_first_goal:
-                run.rss_first_goal = rss
+                run.rss_first_goal, run.anon_first_goal = rss, anon
 
 
 def run(args) -> dict:
@@ -255,18 +269,19 @@ def run(args) -> dict:
         soak.error = str(exc)
     finally:
         if stack.children:
-            soak.rss_end = _rss(stack)
+            soak.rss_end, soak.anon_end = _rss(stack), _rss(stack, "RssAnon")
         stack.stop()
     return _report(args, soak, timing, time.monotonic() - started)
 
 
 def _report(args, soak: SoakRun, timing: Timing, wall_s: float) -> dict:
-    rss = {name: {"first_goal": soak.rss_first_goal.get(name), "end": end} for name, end in soak.rss_end.items()}
-    growth = {name: round((v["end"] - v["first_goal"]) / v["first_goal"] * 100.0, 1)
-              if v["first_goal"] else None for name, v in rss.items()}
+    rss, growth = _growth(soak.rss_first_goal, soak.rss_end)
+    anon, anon_growth = _growth(soak.anon_first_goal, soak.anon_end)
     out = {"bench": "soak", "minutes": args.minutes, "goals": soak.goals, "failed": len(soak.failures),
            **timing.summary(), "rss_mb": rss, "rss_growth_pct": growth,
-           "service_rss_mb_after_goal": soak.service_rss_after_goal, "failures": soak.failures,
+           "anon_mb": anon, "anon_growth_pct": anon_growth,
+           "service_rss_mb_after_goal": soak.service_rss_after_goal,
+           "service_anon_mb_after_goal": soak.service_anon_after_goal, "failures": soak.failures,
            "resets": soak.resets, "radius_m": args.radius, "wall_s": round(wall_s, 1),
            "mean_mae_mm": round(sum(soak.mae_mm) / len(soak.mae_mm), 2) if soak.mae_mm else None,
            "pose_source": "perception", "clock": "wall", "service_config": args.service_config,
