@@ -8,7 +8,6 @@ soak`` (docs/reliability.md, "Soak").
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import gc
 import logging
 import sys
@@ -46,9 +45,10 @@ def return_free_heap() -> None:
 
 
 def _libc() -> ctypes.CDLL | None:
-    name = ctypes.util.find_library("c")
+    """The C library's symbols through the process's own global namespace (dlopen(NULL)): no
+    ``ctypes.util.find_library``, which runs ``ldconfig`` in a subprocess, a fork of the whole service."""
     try:
-        return ctypes.CDLL(name) if name else None
+        return ctypes.CDLL(None)
     except OSError:
         return None
 
