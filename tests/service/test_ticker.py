@@ -21,14 +21,14 @@ async def test_an_overrun_is_counted_once_and_lateness_is_recorded():
     assert second.late_ms == ticker.lateness_ms.last  # each tick carries its own lateness (for its feedback)
 
 
-async def test_a_pause_between_phases_is_not_an_overrun_and_ticks_wake_on_their_slot():
+async def test_a_pause_between_phases_is_not_an_overrun_and_each_tick_carries_its_lateness():
     ticker = WallTicker(rate_hz=20.0)
     time.sleep(0.15)  # models loaded, a GP fitted: three periods without ticks
     ticker.restart()
     ticks = [await ticker.next() for _ in range(6)]
     assert ticker.overruns == 0
     assert [round((t.time_s - ticks[0].time_s) / 0.05, 6) for t in ticks] == [0, 1, 2, 3, 4, 5]
-    # the last 2 ms of each wait are slept on the OS timer: no tick waits for epoll's whole milliseconds
+    # how late each tick woke is measured (bench soak), not asserted: a timed test flakes on a shared machine
     assert all(t.late_ms is not None and t.late_ms >= 0.0 for t in ticks)
 
 

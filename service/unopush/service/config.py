@@ -36,12 +36,12 @@ class LoopConfig:
     # arithmetic of the MPC rollouts; float32 only while the models pass a per-fit check against
     # float64 (unopush.core.gp.PushModels.rollout_kernels), float64 otherwise
     rollout_precision: Literal["float32", "float64"] = "float32"
-    # process settings of `unopush serve` (unopush.service.process_tuning): how long a thread may hold
-    # the GIL before the event loop gets it (s; Python's default 0.005), and glibc's malloc arenas (0: default)
     # wall clock: each phase's ticks fall in step with the pose stream, this long after a pose arrived
     # (the tick sees a fresh pose and wakes between the camera's frames, not during their render/detection)
     align_ticks_to_poses: bool = True
     pose_phase_offset_s: float = 0.01
+    # process settings of `unopush serve` (unopush.service.process_tuning): how long a thread may hold
+    # the GIL before the event loop gets it (s; Python's default 0.005), and glibc's malloc arenas (0: default)
     gil_switch_interval_s: float = 0.001
     malloc_arena_max: int = 2
 

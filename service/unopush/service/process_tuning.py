@@ -8,6 +8,7 @@ soak`` (docs/reliability.md, "Soak").
 from __future__ import annotations
 
 import ctypes
+import functools
 import gc
 import logging
 import sys
@@ -44,6 +45,7 @@ def return_free_heap() -> None:
         libc.malloc_trim(0)
 
 
+@functools.cache
 def _libc() -> ctypes.CDLL | None:
     """The C library's symbols through the process's own global namespace (dlopen(NULL)): no
     ``ctypes.util.find_library``, which runs ``ldconfig`` in a subprocess, a fork of the whole service."""
