@@ -34,6 +34,17 @@ def test_default_mpc_completes_circle(learned):
     assert rec["ticks"] < TICK_BOUND, rec
 
 
+def test_every_tick_names_the_executor_phase(learned):
+    """Each tracking tick says which executor phase produced its command (kept in the run records); the
+    final tick (goal reached) runs none."""
+    rec = track(learned[0], CYLINDER_X, True, 0, MPCConfig())
+    steps = rec["ticks_by_step"]
+    assert set(steps) <= {"reposition", "hop", "approach", "push", "done", ""}, steps
+    assert steps["push"] > 0 and steps["approach"] > 0, steps
+    assert steps.get("", 0) == 1, steps  # the tick that saw the goal reached
+    assert sum(steps.values()) == rec["ticks"], (steps, rec["ticks"])
+
+
 def test_online_update_beats_no_update_after_transfer(learned):
     """Setting #2 (update) vs #1 (no update) of models learned on X and used on a copy of X run
     with different noise: mean MAE over three seeds at least 20 % lower with the update (measured

@@ -40,6 +40,9 @@ class TickOutput:
     progress: float  # 0..1
     error_m: float  # distance of the object to the reference (0 while exploring)
     control: np.ndarray | None
+    # the executor's phase this tick ("reposition", "hop", "approach", "push", "done"; "" when none
+    # ran): in the run record, to tell where a run's ticks went
+    step: str = ""
 
 
 def _hold(pusher) -> np.ndarray:
@@ -70,7 +73,7 @@ class Explorer:
         speed = step.speed_mps if step is not None else 0.0
         return TickOutput(path, speed, self._state, done, self._failure, len(self.dataset),
                           len(self.dataset) / max(self.n_pushes, 1), 0.0,
-                          None if self.exec.u is None else self.exec.u.copy())
+                          None if self.exec.u is None else self.exec.u.copy(), "" if step is None else step.phase)
 
     def interrupt(self) -> None:
         """Abandon the current push (the caller moved the pusher away); the next one is drawn afresh."""
@@ -218,11 +221,11 @@ class Tracker:
         """Distance (m) of the object to the reference ahead of the progress index."""
         return self.progress.error_m
 
-    def _out(self, path, speed) -> TickOutput:
+    def _out(self, path, speed, step: str = "") -> TickOutput:
         M = len(self.ref)
         return TickOutput(path, speed, self.state, self.state == "done", self.failure, self.pushes_done,
                           self.progress_index / max(M - 1, 1), self.error_m,
-                          None if self.exec.u is None else self.exec.u.copy())
+                          None if self.exec.u is None else self.exec.u.copy(), step)
 
     def _fail(self, reason: str, pusher) -> TickOutput:
         self.state, self.failure = "failed", reason
@@ -257,7 +260,7 @@ class Tracker:
             self._on_outcome(step.finished)
         if not self.exec.busy:
             step = self._start_control(pose, inp.pusher_xy)
-        return self._out(step.path, step.speed_mps)
+        return self._out(step.path, step.speed_mps, step.phase)
 
     def _reached_goal(self, pose: np.ndarray) -> bool:
         c, M, j = self.cfg, len(self.ref), self.progress_index

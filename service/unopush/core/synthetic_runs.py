@@ -64,8 +64,10 @@ def track(models: PushModels, obj: SyntheticObject, online: bool, seed: int, mpc
                  cfg=replace(tracker_cfg or TrackerConfig(), max_ticks=max_ticks))
     pose, pusher = world.pose, world.pusher
     t0 = clock() if clock is not None else None
+    steps: dict[str, int] = {}  # ticks per executor phase
     while True:
         out = tr.tick(TickInput(pose, pusher))
+        steps[out.step] = steps.get(out.step, 0) + 1
         if out.phase in ("done", "failed"):
             break
         pose, pusher = world.step(out.path, out.speed_mps, TICK_S)
@@ -74,7 +76,8 @@ def track(models: PushModels, obj: SyntheticObject, online: bool, seed: int, mpc
     rec = {"completed": out.phase == "done", "failure": out.failure, "mae_mm": round(mae * 1e3, 3),
            "max_mm": round(mx * 1e3, 3), "ticks": tr.ticks, "pushes": tr.pushes_done,
            "smoothed": sum(o.smoothed for o in touched), "misses": len(tr.outcomes) - len(touched),
-           "recoveries": tr.recoveries, "progress": round(out.progress, 3)}
+           "recoveries": tr.recoveries, "progress": round(out.progress, 3),
+           "ticks_by_step": steps}
     if clock is not None:
         rec["wall_s"] = round(clock() - t0, 2)
     return rec

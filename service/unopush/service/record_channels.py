@@ -44,6 +44,8 @@ COMMAND_SCHEMA: dict[str, Any] = {
     "title": "unopush.Command", "type": "object",
     "description": "the pusher path the service commanded at one tick (table frame, m)",
     "properties": {"tick": {"type": "integer"}, "speed_mps": {"type": "number"}, "phase": {"type": "string"},
+                   "step": {"type": "string", "description": "the executor's phase: reposition, hop, approach, "
+                            "push, done (empty when none ran)"},
                    "path": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}}},
 }
 
