@@ -42,4 +42,7 @@ def test_a_two_minute_soak_reports_goals_timing_and_memory(tmp_path):
         assert isinstance(out["rss_growth_pct"][name], float), out
         # the anonymous part (what a leak grows) is part of the resident memory
         assert 0 < out["anon_mb"][name]["end"] <= out["rss_mb"][name]["end"], out
+    # the service maps no Zenoh shared-memory pool (ServiceConfig's zenoh.shared_memory = False); the sim
+    # has one for its camera frames
+    assert out["shmem_mb_end"]["service"] < 1.0 and out["shmem_mb_end"]["sim"] >= 16.0, out
     assert len(out["service_anon_mb_after_goal"]) == len(out["service_rss_mb_after_goal"]) == out["goals"], out

@@ -17,11 +17,12 @@ otherwise); ``jitter_p99_window_max_ms``: the largest ``tick_lateness_ms_p99`` o
 polled every second (each a p99 over the service's last 200 ticks); ``feedback_gap_max_ms``: the
 largest gap between two consecutive ticks' feedback at this client minus the loop period (so it also
 holds compute-time variation and transport); the resident memory of each child with its descendants
-(``/proc/<pid>/status`` VmRSS) at the end of the first goal and at the end, and its growth in %;
+(``/proc/<pid>/status`` VmRSS) 1 s after the end of the first goal and at the end, and its growth in %;
 ``service_rss_mb_after_goal``: the service's after every goal, to tell a plateau from a leak;
 ``anon_mb``, ``anon_growth_pct``, ``service_anon_mb_after_goal``: the same for ``RssAnon``, the
 anonymous part (heap, stacks) that a leak grows, without the library pages the kernel drops and
-faults back in (``unopush.bench.rss``).
+faults back in (``unopush.bench.rss``); ``shmem_mb_end``: each child's ``RssShmem`` at the end, the
+Zenoh shared-memory pools it maps (16 MiB each).
 
 The last stdout line is one JSON object ``{"bench": "soak", "minutes": ..., "goals": ..., "failed": ...,
 "overruns": ..., "jitter_p99_ms": ..., "jitter_max_ms": ..., "rss_mb": {...}, "rss_growth_pct": {...},
@@ -55,6 +56,9 @@ RESET_DRIFT_M = 0.05           # m from CENTRE beyond which the object is reset 
 GOAL_MAX_S = 300.0             # s, the goal's max_duration_s (wall clock; slow on a loaded machine)
 STATUS_PERIOD_S = 1.0          # s between two status/service polls during a goal
 LOOP_PERIOD_S = 0.05           # s, the service's default 20 Hz loop
+# s after a goal's result before the memory is read: the service hands its free heap pages back in a
+# worker thread just after publishing the result, and a read at once caught it before or after that
+SETTLE_S = 1.0
 
 
 @dataclass
@@ -183,6 +187,7 @@ class SoakRun:
     service_anon_after_goal: list[float] = field(default_factory=list)  # and its RssAnon
     rss_end: dict[str, float] = field(default_factory=dict)
     anon_end: dict[str, float] = field(default_factory=dict)
+    shmem_end: dict[str, float] = field(default_factory=dict)  # RssShmem: Zenoh's shared-memory pools mapped
     interrupted: bool = False
     interrupted_goal: str | None = None  # canceled by Ctrl-C/SIGTERM: counted neither as run nor as failed
     error: str | None = None
@@ -246,6 +251,7 @@ def _soak(stack: Stack, args, timing: Timing, run: SoakRun) -> None:
                 raise UnoPushError(f"{', '.join(dead)} exited during the soak")
             run.resets += _reset_if_drifted(client)
             _one_goal(client, run.goals, args, spec, timing, run)
+            time.sleep(SETTLE_S)
             rss, anon = _rss(stack), _rss(stack, "RssAnon")
             run.service_rss_after_goal.append(rss.get("service", 0.0))
             run.service_anon_after_goal.append(anon.get("service", 0.0))
@@ -270,6 +276,7 @@ def run(args) -> dict:
     finally:
         if stack.children:
             soak.rss_end, soak.anon_end = _rss(stack), _rss(stack, "RssAnon")
+            soak.shmem_end = _rss(stack, "RssShmem")
         stack.stop()
     return _report(args, soak, timing, time.monotonic() - started)
 
@@ -279,7 +286,7 @@ def _report(args, soak: SoakRun, timing: Timing, wall_s: float) -> dict:
     anon, anon_growth = _growth(soak.anon_first_goal, soak.anon_end)
     out = {"bench": "soak", "minutes": args.minutes, "goals": soak.goals, "failed": len(soak.failures),
            **timing.summary(), "rss_mb": rss, "rss_growth_pct": growth,
-           "anon_mb": anon, "anon_growth_pct": anon_growth,
+           "anon_mb": anon, "anon_growth_pct": anon_growth, "shmem_mb_end": soak.shmem_end,
            "service_rss_mb_after_goal": soak.service_rss_after_goal,
            "service_anon_mb_after_goal": soak.service_anon_after_goal, "failures": soak.failures,
            "resets": soak.resets, "radius_m": args.radius, "wall_s": round(wall_s, 1),

@@ -52,7 +52,10 @@ class LoopConfig:
 
 @dataclass(frozen=True)
 class ServiceConfig:
-    zenoh: ZenohConfig = field(default_factory=ZenohConfig)
+    # without shared memory: the service's messages are small but for its goal-status list and results
+    # (a few KB), and the first one over 3 KB stepped its resident memory and the router's by a 16 MiB
+    # pool mid-run (the soak's step at goal ~50; docs/reliability.md)
+    zenoh: ZenohConfig = field(default_factory=lambda: ZenohConfig(shared_memory=False))
     prefix: str = DEFAULT_PREFIX
     client_id: str = "service"
     loop: LoopConfig = field(default_factory=LoopConfig)

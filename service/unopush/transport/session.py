@@ -52,6 +52,10 @@ class ZenohConfig:
     link_lease_ms: int | None = None
     user: str | None = None
     password: str | None = None
+    # Zenoh's shared memory (None: Zenoh's default, on). Off, a session sends every message over its link:
+    # on, its first message over 3 KB (put, query or reply) makes Zenoh map a 16 MiB pool in the process
+    # and in the router (its "transport optimization"), which only the camera frames need
+    shared_memory: bool | None = None
 
     def __post_init__(self) -> None:
         if self.connect is not None:  # "" or () mean "not set", like None
@@ -95,6 +99,8 @@ class ZenohConfig:
         if self.user is not None:
             _insert(conf, "transport/auth/usrpwd/user", json.dumps(self.user))
             _insert(conf, "transport/auth/usrpwd/password", json.dumps(self.password or ""))
+        if self.shared_memory is not None:
+            _insert(conf, "transport/shared_memory/enabled", json.dumps(self.shared_memory))
         for item in self.cfg:
             key, value = parse_cfg(item)
             _insert(conf, key, value, f"--cfg {item}")
