@@ -110,15 +110,18 @@ def run(args) -> dict:
         with Client(cli) as client:
             _wait_pose(client, "X", (0.0, 0.0, 0.0))
             analytic = args.controller == "analytic"
+            # named for this study alone: another study running at the same time with the same store (other
+            # seed, N or service config) replaced "study-X" between this one's goals
+            tag = f"N{args.N}-s{args.seed}-{uuid.uuid4().hex[:6]}"
             if not analytic:
-                _learn(client, "X", "study-X", args)
+                _learn(client, "X", f"study-X-{tag}", args)
             for obj in args.objects:
                 label = _object_fields(obj)[0]  # a spec file's object name
                 if not analytic and any(SETTINGS[s][0] == "target" for s in args.settings):
-                    _learn(client, obj, f"study-{label}", args)
+                    _learn(client, obj, f"study-{label}-{tag}", args)
                 for setting in args.settings:
                     source, update = SETTINGS[setting]
-                    model = "study-X" if source == "X" else f"study-{label}"
+                    model = f"study-X-{tag}" if source == "X" else f"study-{label}-{tag}"
                     models = {"source": "model", "name": model}
                     if analytic:
                         model, models = "analytic", {"source": "analytic", "spec": _spec_data(obj)}
