@@ -1,7 +1,7 @@
 """Bounded per-goal timing series: exact percentiles up to the reservoir, bounded memory beyond."""
 
 import numpy as np
-from unopush.service.timing import TimingSeries, newest_values, percentile
+from unopush.service.timing import FloatRing, TimingSeries, newest_values, percentile
 
 
 def test_exact_up_to_the_reservoir_with_the_newest_and_recent_values():
@@ -47,3 +47,28 @@ def test_the_status_takes_the_newest_values_across_goals_never_more_than_its_lim
     assert newest_values([older, newer], 2) == [101.0, 102.0]
     assert newest_values([older] * 100, 200) == [5.0, 6.0, 7.0, 8.0, 9.0] * 40  # 100 goals: the limit holds
     assert newest_values([], 3) == []
+
+
+def test_a_float_ring_keeps_the_newest_values_in_order_in_a_fixed_array():
+    ring = FloatRing(4)
+    assert len(ring) == 0 and ring.newest(3) == [] and list(ring) == []
+    for v in range(1, 4):
+        ring.append(float(v))
+    assert list(ring) == [1.0, 2.0, 3.0] and ring.newest(2) == [2.0, 3.0] and ring.newest(10) == [1.0, 2.0, 3.0]
+    size = ring._values.buffer_info()[1]
+    for v in range(4, 11):
+        ring.append(float(v))
+    assert list(ring) == [7.0, 8.0, 9.0, 10.0] and len(ring) == 4 and ring.newest(1) == [10.0]
+    assert ring._values.buffer_info()[1] == size == 4  # allocated once, never grown
+    assert ring.newest(0) == [] and ring.newest(-1) == []
+    empty = FloatRing(0)
+    empty.append(1.0)
+    assert len(empty) == 0 and list(empty) == []
+
+
+def test_a_released_series_drops_its_generator_too():
+    s = TimingSeries(reservoir=4, recent=3)
+    for v in range(10):
+        s.add(float(v))
+    s.release()
+    assert s._random is None and len(s._sample) == 0 and list(s.recent) == [7.0, 8.0, 9.0] and s.max == 9.0

@@ -11,7 +11,7 @@ import asyncio
 import itertools
 import logging
 import time
-from collections import Counter, deque
+from collections import Counter
 from collections.abc import Sequence
 
 from unopush.core.workspace import Workspace
@@ -27,6 +27,7 @@ from unopush.protocol import (
     LeaseRequest,
     decode,
 )
+from unopush.service.timing import FloatRing
 from unopush.transport.aio import AsyncZenoh, Latest
 
 log = logging.getLogger("unopush.service.endpoint")
@@ -77,7 +78,7 @@ class EndpointClient:
         self.state: Latest[EeState] = az.latest(keys.ee_state, lambda b: decode(EeState, b))
         self.status: Latest[ComponentStatus] = az.latest(keys.status("endpoint"),
                                                          lambda b: decode(ComponentStatus, b))
-        self._latencies_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
+        self._latencies_ms = FloatRing(LATENCY_WINDOW)
         # failures of the best-effort calls (release, stop, retract) and of status replies, by call
         self.errors: Counter[str] = Counter()
         self._workspace_of: tuple[EndpointInfo | None, Workspace | None] = (None, None)
@@ -106,9 +107,7 @@ class EndpointClient:
         """The last ``n`` command round trips (ms), oldest first (fewer if fewer were measured)."""
         if n <= 0:
             return []
-        tail = list(itertools.islice(reversed(self._latencies_ms), n))
-        tail.reverse()
-        return tail
+        return self._latencies_ms.newest(n)
 
     async def refresh_status(self) -> ComponentStatus | None:
         for raw in await self.az.get(self.keys.status("endpoint"), timeout_s=1.0):

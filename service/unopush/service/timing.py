@@ -14,8 +14,7 @@ from __future__ import annotations
 
 import random
 from array import array
-from collections import deque
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -27,12 +26,43 @@ def percentile(values: Sequence[float], q: float) -> float:
     return float(np.percentile(values, q)) if len(values) else 0.0
 
 
+class FloatRing:
+    """The newest ``capacity`` floats, in one array allocated up front: 8 bytes a value, and no growth
+    while it fills (a deque of floats takes about 32 bytes a value, allocated as it fills, which a
+    30-minute soak saw as the service's memory creeping up)."""
+
+    def __init__(self, capacity: int):
+        self._values = array("d", bytes(8 * max(int(capacity), 0)))
+        self._next = 0    # where the next value goes
+        self._count = 0
+
+    def append(self, value: float) -> None:
+        size = len(self._values)
+        if size == 0:
+            return
+        self._values[self._next] = value
+        self._next = (self._next + 1) % size
+        self._count = min(self._count + 1, size)
+
+    def __len__(self) -> int:
+        return self._count
+
+    def newest(self, n: int) -> list[float]:
+        """The newest ``n`` values (fewer if fewer came), oldest first."""
+        n = min(max(int(n), 0), self._count)
+        size = len(self._values)
+        return [self._values[(self._next - n + i) % size] for i in range(n)]
+
+    def __iter__(self) -> Iterator[float]:
+        return iter(self.newest(self._count))
+
+
 def newest_values(series: Sequence[TimingSeries], limit: int = RECENT) -> list[float]:
     """The newest ``limit`` values of ``series`` (ordered oldest first, each series' ``recent`` in order):
     what the service status aggregates, whatever number of finished goals it keeps."""
     out: list[float] = []
     for one in reversed(series):
-        out[:0] = list(one.recent)[-(limit - len(out)):]
+        out[:0] = one.recent.newest(limit - len(out))
         if len(out) >= limit:
             break
     return out
@@ -46,7 +76,7 @@ class TimingSeries:
         self.count = 0
         self.last = 0.0
         self.max = 0.0
-        self.recent: deque[float] = deque(maxlen=recent)
+        self.recent = FloatRing(recent)
 
     def add(self, value: float) -> None:
         self.count += 1
@@ -64,6 +94,7 @@ class TimingSeries:
         """Drop the reservoir once the goal's percentiles are in its result: a finished goal keeps only
         its newest and recent values (for the status) and its count and maximum (64 KB less a series)."""
         self._sample = array("d")
+        self._random = None  # type: ignore[assignment]  # 2.5 KB of generator state; no value comes any more
 
     def percentile(self, q: float) -> float:
         """The q-th percentile of the goal's values (exact up to ``RESERVOIR`` values, then sampled)."""
