@@ -166,7 +166,7 @@ def test_no_progress_aborts_after_its_loop_time():
 
     tr = _tracker(TrackerConfig(no_progress_s=1.0))
     tr.exec.start = lambda *a, **k: False  # never moves: no MPC, no execution needed for this rule
-    tr._start_control = lambda pose, pusher: type("S", (), {"path": pusher[None], "speed_mps": 0.0})()
+    tr._start_control = lambda pose, pusher: type("S", (), {"path": pusher[None], "speed_mps": 0.0, "phase": ""})()
     pose = np.array([0.0, 0.05, 0.0])  # 5 cm off the circle's start, never moving
     outs = [tr.tick(TickInput(pose, np.zeros(2))) for _ in range(22)]
     assert [o.phase for o in outs].index("failed") == 21  # 20 ticks x 0.05 s = 1 s without progress, then > 1 s
