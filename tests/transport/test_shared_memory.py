@@ -16,16 +16,15 @@ from unopush.transport.session import ZenohConfig
 pytestmark = pytest.mark.integration
 
 SENDER = r"""
-import json, sys, time
+import json, os, sys, time
+from unopush.bench.rss import vm_rss_kb
 from unopush.transport.session import ZenohConfig, open_session
 cfg = ZenohConfig(connect=sys.argv[1], shared_memory=json.loads(sys.argv[2]))
 s = open_session(cfg)
 pub = s.declare_publisher(sys.argv[3])
 time.sleep(0.5)
 def shmem_kb():
-    for line in open("/proc/self/status"):
-        if line.startswith("RssShmem:"):
-            return int(line.split()[1])
+    return vm_rss_kb(os.getpid(), "RssShmem")
 before = shmem_kb()
 for _ in range(5):
     pub.put(b"x" * 20000)  # a 20 KB status list, result or model

@@ -105,8 +105,6 @@ class EndpointClient:
 
     def recent_latencies(self, n: int) -> list[float]:
         """The last ``n`` command round trips (ms), oldest first (fewer if fewer were measured)."""
-        if n <= 0:
-            return []
         return self._latencies_ms.newest(n)
 
     async def refresh_status(self) -> ComponentStatus | None:
