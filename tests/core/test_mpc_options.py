@@ -3,6 +3,7 @@
 nothing (the planner with ``switch_cost_horizon_m = 0`` equals the old single-function MPC:
 tests/core/test_mpc_fast.py)."""
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -10,9 +11,10 @@ import pytest
 from unopush.core.controls import control_distance
 from unopush.core.gp import PushModels
 from unopush.core.mpc import MPCConfig
-from unopush.core.planner import SamplingPlanner
+from unopush.core.planner import SamplingPlanner, footprint_outside
 from unopush.core.synthetic import analytic_push_dataset
 from unopush.core.trajectories import circle, resample, square
+from unopush.core.workspace import Workspace
 
 POSE = np.array([0.151, 0.002, 0.1])
 U_PREV = np.array([3.0, 0.05])
@@ -117,3 +119,28 @@ def test_switch_cost_horizon_charges_only_the_first_step_far_from_the_reference(
     assert np.array_equal(on, off)
     _, near, c = _costs_with_and_without_horizon_switch(models, ref, pose, corner - 2, within_m=0.01)
     assert near[1] - off[1] == pytest.approx(c)
+
+
+def test_footprint_outside_sums_the_farthest_point_beyond_the_edge_over_the_steps():
+    ws = Workspace.rectangle((-0.2, 0.2), (-0.3, 0.3))
+    traj = np.zeros((3, 3, 2))  # L = 2, Q = 2; rollout 0 stays at the origin
+    traj[1:, 0, 1] = [0.15, 0.18]  # rollout 1 moves toward +x, unturned
+    traj[1:, 2, 1] = [0.0, math.pi / 2]  # and turns by 90 degrees at step 2
+    points = np.array([[0.1, 0.0], [-0.1, 0.0]])  # a 0.2 m long footprint along body x
+    cost = footprint_outside(traj, points, ws)
+    assert cost[0] == 0.0
+    assert cost[1] == pytest.approx(0.05 + 0.0)  # 0.25 - 0.2 at step 1; turned tangent, inside at step 2
+
+
+def test_reach_cost_adds_weight_times_the_footprint_outside(models):
+    base = MPCConfig()
+    ws = Workspace.rectangle((-0.2, 0.17), (-0.3, 0.3))  # the circle's +x end lies 0.15 m out
+    points = np.array([[0.03, 0.0], [-0.03, 0.0], [0.0, 0.03]])
+    plain = _plan(models, base, footprint=(points, ws))  # off: no effect
+    assert np.array_equal(plain.costs, _plan(models, base).costs)
+    planner = SamplingPlanner(circle(0.15).points, replace(base, reach_cost_weight=2.0))
+    charged = planner.plan(POSE, 0, models, np.random.default_rng(7), U_PREV, footprint=(points, ws))
+    extra = charged.costs - plain.costs
+    assert extra.min() >= 0.0 and extra.max() > 0.0  # the pose is 0.151 + 0.03 m: beyond 0.17 m
+    batch = next(iter(planner._batches.values()))
+    assert np.allclose(extra, 2.0 * footprint_outside(batch.traj, points, ws), atol=1e-6)

@@ -226,3 +226,21 @@ def test_random_convex_polygons_inset_and_clamp(cloud, m, P):
     assert ws.contains_points(np.asarray(ins.vertices)).all()
     C = ins.clamp(P)
     assert ins.contains_points(C).all() and ws.contains_points(C).all()
+
+
+@pytest.mark.parametrize("ws", [Workspace.rectangle((-0.22, 0.18), (-0.30, 0.30)), PENTAGON])
+def test_outside_distance_is_zero_inside_and_the_distance_beside_an_edge(ws):
+    rng = np.random.default_rng(0)
+    P = rng.uniform(-0.6, 0.6, (400, 2))
+    d = ws.outside_distance(P)
+    inside = ws.contains_points(P)
+    assert np.all(d[inside] <= 1e-12) and np.all(d[~inside] > 0.0)
+    exact = ws._nearest_on_boundary(P[~inside])[1]
+    assert np.all(d[~inside] <= exact + 1e-12)  # a lower bound beyond a corner
+    assert ws.outside_distance(P.reshape(20, 20, 2)).shape == (20, 20)
+
+
+def test_outside_distance_beside_an_edge_of_the_rectangle():
+    ws = Workspace.rectangle((-0.22, 0.18), (-0.30, 0.30))
+    assert ws.outside_distance(np.array([0.19, 0.0])) == pytest.approx(0.01)
+    assert ws.outside_distance(np.array([0.0, -0.33])) == pytest.approx(0.03)

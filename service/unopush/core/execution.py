@@ -269,6 +269,15 @@ class PushExecutor:
         inside = c.allowed_workspace.contains_points(pts)
         return inside[:len(U)] & inside[len(U):]
 
+    def reach_footprint(self) -> tuple[np.ndarray, Workspace] | None:
+        """The contact hull's vertices (body frame, the pusher-centre positions seen in contact) and
+        the allowed workspace, for the MPC's ``reach_cost_weight``; None without a workspace or
+        before the hull is usable (too few contacts to say where the object is)."""
+        allowed = self.cfg.allowed_workspace
+        if allowed is None or not self.hull.usable():
+            return None
+        return self.hull.vertices, allowed
+
     @property
     def busy(self) -> bool:
         return self.phase != "done"

@@ -60,6 +60,12 @@ class MPCConfig:
     unreachable_cost_m: cost (m) added to rollouts whose first control the executor cannot push from
     inside the workspace (``plan``'s ``reachable``, ``PushExecutor.reachable``): such a control
     ends in a reposition beside the workspace edge that drags the object. 0 disables.
+    reach_cost_weight: cost (m per m) of the contact hull lying outside the workspace along a
+    rollout: ``reach_cost_weight * sum_k max_p outside(X_k p)`` over the hull's vertices p (body
+    frame, the pusher-centre positions seen in contact, ``PushExecutor.reach_footprint``) carried by
+    each predicted pose X_k, ``outside`` the distance beyond the executor's allowed workspace. A box
+    whose far end lies beyond the reach cannot be pushed from that side (docs/algorithm.md, "the reach
+    edge"); the cost prefers rollouts that turn it tangent there. 0 disables.
     data_candidates: the last rollouts' first controls are replaced by the controls of the models'
     most recent data set samples (up to this many; the rollouts 0 and 1 stay): candidates whose motion
     Gamma knows, for objects whose Gamma^-1 averages unlike pushes (a box moves along a face normal,
@@ -91,6 +97,7 @@ class MPCConfig:
     risk_weight: float = 0.0
     data_candidates: int = 0
     unreachable_cost_m: float = 0.0
+    reach_cost_weight: float = 0.0
 
 
 @dataclass

@@ -37,6 +37,16 @@ def limit_change(U: np.ndarray, u_prev: np.ndarray, rho: float) -> None:
     U[:, 1] = u_prev[1] + db * f
 
 
+def footprint_outside(traj: np.ndarray, points: np.ndarray, workspace) -> np.ndarray:
+    """``(Q,)`` sum over the rollout steps k >= 1 of the largest distance (m) beyond ``workspace`` of
+    the body-frame ``points (K, 2)`` carried by the predicted poses ``traj (L+1, 3, Q)``."""
+    X = traj[1:].astype(np.float64)
+    c, s = np.cos(X[:, 2])[..., None], np.sin(X[:, 2])[..., None]
+    bx, by = points[:, 0], points[:, 1]
+    table = np.stack([X[:, 0, :, None] + c * bx - s * by, X[:, 1, :, None] + s * bx + c * by], -1)
+    return workspace.outside_distance(table).max(axis=-1).sum(axis=0)
+
+
 class SamplingPlanner:
     """Alg. 4 on one reference with one configuration (see the module docstring).
 
@@ -126,12 +136,13 @@ class SamplingPlanner:
 
     # -- one call ------------------------------------------------------------------------------
     def plan(self, pose_xyt, progress_index: int, model, rng: np.random.Generator, u_prev=None,
-             reachable=None) -> MPCResult:
+             reachable=None, footprint=None) -> MPCResult:
         """The control for the object at ``pose_xyt`` (3,) (m, m, rad) with monotonic progress
         index ``progress_index``; ``model`` a ``RolloutModel`` (a ``KernelRolloutModel`` takes the
         kernel path); ``u_prev`` (2,) the previously executed control (for ``max_change``,
         ``include_previous`` and ``switch_cost_m``), None if there is none; ``reachable`` a function
         of the first controls ``(Q, 2)`` returning ``(Q,)`` bool (False: ``unreachable_cost_m``), or
+        None; ``footprint`` ``(body-frame points (K, 2), Workspace)`` for ``reach_cost_weight``, or
         None. Draws the perturbations from ``rng``."""
         cfg, ref = self.cfg, self.reference
         pose = np.asarray(pose_xyt, dtype=float)
@@ -152,6 +163,8 @@ class SamplingPlanner:
         cost = self.score(batch, j0, u0, up, self._risk(model, u0), later_switch)
         if reachable is not None and cfg.unreachable_cost_m:
             cost += cfg.unreachable_cost_m * ~np.asarray(reachable(u0.astype(np.float64)), bool)
+        if footprint is not None and cfg.reach_cost_weight:
+            cost += cfg.reach_cost_weight * footprint_outside(batch.traj, *footprint)
         q = int(np.argmin(cost))
         best = batch.traj[:, :, q].astype(np.float64)
         best[:, 2] = wrap_angle(best[:, 2])

@@ -294,7 +294,8 @@ class Tracker:
         if c.far_lookahead > 0 and self.error_m > c.far_error_m:
             planner = self._far_planner
         self.mpc_result = planner.plan(pose, self.progress_index, self.models, self.rng, u_prev,
-                                       reachable=lambda U: self.exec.reachable(U, pose))
+                                       reachable=lambda U: self.exec.reachable(U, pose),
+                                       footprint=self.exec.reach_footprint() if planner.cfg.reach_cost_weight else None)
         self.exec.start(self.mpc_result.control, pose, pusher, u_prev)
         return self.exec.tick(pose, pusher)
 

@@ -173,6 +173,17 @@ class Workspace:
         cross = E[None, :, 0] * (py[:, None] - A[None, :, 1]) - E[None, :, 1] * (px[:, None] - A[None, :, 0])
         return np.all(cross >= -BOUNDARY_TOL_M * np.hypot(E[:, 0], E[:, 1])[None, :], axis=1)
 
+    def outside_distance(self, points: np.ndarray) -> np.ndarray:
+        """How far (m, >= 0) each point of ``points (..., 2)`` lies beyond the workspace: the largest
+        distance past one of its edge lines (0 inside; exact beside an edge, a lower bound beyond a
+        corner, which is all a cost needs). Shape ``points.shape[:-1]``."""
+        P = np.asarray(points)
+        A, E = self._edge_arrays()
+        n = np.hypot(E[:, 0], E[:, 1])
+        # left of each counter-clockwise edge is inside: -cross / |E| is the distance past it
+        past = (E[:, 1] * (P[..., 0, None] - A[:, 0]) - E[:, 0] * (P[..., 1, None] - A[:, 1])) / n
+        return np.maximum(past.max(axis=-1), 0.0)
+
     def clamp(self, points: np.ndarray) -> np.ndarray:
         """The nearest point inside for each of the (n, 2) points (inside points unchanged); for a
         rectangle exactly ``np.clip(points, (x0, y0), (x1, y1))``."""
