@@ -175,10 +175,14 @@ class PushExecutor:
         c = self.cfg
         self.hull = ContactHull(c.hull_bin_rad, c.hull_min_points)  # body-frame pusher positions in contact
         self.hopped = False
+        self._onset_point: np.ndarray | None = None  # the onset tick's pusher position, until the motion holds
+        self._onset_undo = 0.0  # contact_radius_max before the onset
+        self.onset_flickers = 0  # onsets undone because the pose came back
 
     def abandon(self) -> None:
         """Drop the current control without an outcome (the caller moved the pusher elsewhere)."""
         self.phase = "done"
+        self._onset_point = None
 
     def forget_contacts(self) -> None:
         """Reposition on the full virtual circle again (the contacts seen may have been wrong, e.g. a
@@ -345,6 +349,7 @@ class PushExecutor:
         self.line_ticks = 0
         self.contact_s = contact_s
         self.phase = "approach"
+        self._onset_point = None
         self.fast_s = self._fast_approach_s(pose)
 
     def _push_from(self) -> float:
@@ -418,7 +423,21 @@ class PushExecutor:
         d = np.hypot(*(pose[:2] - self.pose_before[:2]))
         return bool(d > c.onset_translation_m or abs(wrap_angle(pose[2] - self.pose_before[2])) > c.onset_rotation_rad)
 
+    def _undo_onset(self) -> None:
+        """Back to the approach: the motion seen at the onset was gone a tick later (perception's pose
+        of a still object can alternate between two values 0.004 rad apart, above
+        ``onset_rotation_rad``; such an onset pushed 5 mm into the air and taught the hull a point
+        beside the object). A pushed object does not return to where it was, so with exact poses
+        this never fires."""
+        self.phase = "approach"
+        self.contact_radius_max = self._onset_undo
+        self._onset_point = None
+        self.onset_flickers += 1
+
     def _finish(self, pose, pusher, touched: bool) -> ExecStep:
+        if self._onset_point is not None:
+            self.hull.add(self._onset_point)
+            self._onset_point = None
         self.phase = "done"
         out = PushOutcome(self.u.copy(), self.pose_before.copy(), pose.copy(),
                           relative_xyt(self.pose_before, pose), touched, self.smoothed, self.hopped)
@@ -505,8 +524,16 @@ class PushExecutor:
         if self.phase == "approach" and self._moved(pose):
             self.phase = "push"
             self.onset_s = s
+            self._onset_undo = self.contact_radius_max
             self.contact_radius_max = max(self.contact_radius_max, float(np.hypot(*(pusher - pose[:2]))))
-        if self.phase == "push":  # in contact: the pusher centre lies on the grown outline
+            self._onset_point = table_to_body_point(pose, pusher)  # joins the hull once the motion holds
+        elif self.phase == "push" and self._onset_point is not None:
+            if not self._moved(pose):
+                self._undo_onset()  # the pose came back: a flicker of the pose source, not a touch
+            else:
+                self.hull.add(self._onset_point)
+                self._onset_point = None
+        if self.phase == "push" and self._onset_point is None:  # in contact: the pusher centre lies on the outline
             self.hull.add(table_to_body_point(pose, pusher))
         speed = c.speed_mps
         if self.phase == "approach":
