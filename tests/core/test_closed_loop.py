@@ -52,3 +52,31 @@ def test_online_update_beats_no_update_after_transfer(learned):
     on = [track(learned[s], CYLINDER_X, True, s, MPCConfig())["mae_mm"] for s in SEEDS]
     off = [track(learned[s], CYLINDER_X, False, s, MPCConfig())["mae_mm"] for s in SEEDS]
     assert np.mean(on) < 0.8 * np.mean(off), (on, off)
+
+
+def test_each_planned_control_leaves_a_plan_note(learned):
+    """The ticks that plan a new control carry the MPC's choice (kept in the run records' `/command`):
+    one note per control started, its control the one executed, and a keep-u_prev cost exactly when
+    the control was planned with u_prev."""
+    from unopush.core.session import TickInput, Tracker, TrackerConfig
+    from unopush.core.synthetic import SyntheticPushWorld
+    from unopush.core.trajectories import anchor_at, circle
+
+    world = SyntheticPushWorld(CYLINDER_X, rng=np.random.default_rng(200))
+    tr = Tracker(learned[0].copy(), anchor_at(circle(0.15), world.pose), MPCConfig(), None, True,
+                 np.random.default_rng(0), cfg=TrackerConfig())
+    pose, pusher, notes = world.pose, world.pusher, []
+    for k in range(400):
+        out = tr.tick(TickInput(pose, pusher))
+        if k == 0:
+            assert out.plan is not None
+        if out.plan is not None:
+            notes.append(out.plan)
+            assert np.allclose(out.plan.control, out.control)
+            assert (out.plan.keep_cost is None) == out.plan.relaxed
+            assert out.plan.cost <= out.plan.median_cost + 1e-12  # the chosen rollout is the cheapest
+            json = out.plan.to_json()
+            assert len(json["predicted_end"]) == 3 and json["target_index"] >= json["progress_index"] - 30
+        pose, pusher = world.step(out.path, out.speed_mps, 0.05)
+    assert len(notes) == len(tr.outcomes) + int(tr.exec.busy) and len(notes) > 10
+    assert any(not n.relaxed for n in notes)

@@ -144,3 +144,26 @@ def test_reach_cost_adds_weight_times_the_footprint_outside(models):
     assert extra.min() >= 0.0 and extra.max() > 0.0  # the pose is 0.151 + 0.03 m: beyond 0.17 m
     batch = next(iter(planner._batches.values()))
     assert np.allclose(extra, 2.0 * footprint_outside(batch.traj, points, ws), atol=1e-6)
+
+
+def test_direction_candidates_push_from_every_side_only_without_u_prev(models):
+    cfg = replace(MPCConfig(), direction_candidates=8)
+    planner = SamplingPlanner(circle(0.15).points, cfg)
+    captured = []
+    orig = planner.first_controls
+    planner.first_controls = lambda *a: captured.append(orig(*a)) or captured[-1]
+    for u_prev in (None, U_PREV):
+        planner.plan(POSE, 0, models, np.random.default_rng(7), u_prev)
+    relaxed, kept = (np.asarray(U, dtype=np.float64) for U in captured)
+    alpha = 2 * np.pi * np.arange(8) / 8
+    assert np.allclose(np.cos(relaxed[-8:, 0]), np.cos(alpha), atol=1e-6)
+    assert np.allclose(np.sin(relaxed[-8:, 0]), np.sin(alpha), atol=1e-6)
+    assert np.all(relaxed[-8:, 1] == 0.0)
+    plain = _first_controls(models, MPCConfig())
+    assert np.allclose(kept, plain)  # with u_prev: no candidates, the draws unchanged
+    # a candidate the executor cannot push from is never chosen, the others keep their costs
+    refuse = np.zeros(cfg.samples, bool)
+    refuse[-8:] = True
+    free = planner.plan(POSE, 0, models, np.random.default_rng(7), None)
+    blocked = planner.plan(POSE, 0, models, np.random.default_rng(7), None, reachable=lambda U: ~refuse[:len(U)])
+    assert np.all(np.isinf(blocked.costs[-8:])) and np.allclose(blocked.costs[:-8], free.costs[:-8])

@@ -70,6 +70,13 @@ class MPCConfig:
     most recent data set samples (up to this many; the rollouts 0 and 1 stay): candidates whose motion
     Gamma knows, for objects whose Gamma^-1 averages unlike pushes (a box moves along a face normal,
     so a diagonal desired motion has no good inverse). 0 disables.
+    direction_candidates: when a control is chosen without u_prev (the run-away recovery, the
+    first control), this many rollouts (before the data candidates; rollouts 0 and 1 stay) start
+    with a push from the directions alpha = 2 pi k / n, beta = 0, at the object's centre from every
+    side. Gamma^-1 answers from the data it has: on a box pushed broadside along the path, every
+    desired motion maps back to that face, so all rollouts keep an offset of the path alike
+    (docs/algorithm.md, "A box that keeps its offset"); these candidates let Gamma judge pushes from
+    other faces. A candidate whose push ``plan``'s ``reachable`` refuses is never chosen. 0 disables.
     See docs/algorithm.md for the measured effect of every deviation.
     """
 
@@ -96,6 +103,7 @@ class MPCConfig:
     change_cost_m: float = 0.0
     risk_weight: float = 0.0
     data_candidates: int = 0
+    direction_candidates: int = 0
     unreachable_cost_m: float = 0.0
     reach_cost_weight: float = 0.0
 

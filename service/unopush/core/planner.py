@@ -92,18 +92,31 @@ class SamplingPlanner:
                        data: np.ndarray | None = None) -> np.ndarray:
         """Step 0's controls ``(Q, 2)`` from Gamma^-1's ``(a, b)``: perturbed ones limited to
         ``max_change`` from ``u_prev``, rollout 1 set to ``u_prev`` with ``include_previous``, the last
-        ``data_candidates`` rollouts set to the last controls of ``data`` (n, 2), if given."""
+        ``data_candidates`` rollouts set to the last controls of ``data`` (n, 2), if given, and
+        without ``u_prev`` the ``direction_candidates`` before them (``direction_slice``)."""
         cfg = self.cfg
         U = np.stack([a, b], 1)
         if u_prev is not None and cfg.max_change > 0:
             limit_change(U[1:] if cfg.include_greedy else U, u_prev, cfg.max_change)
         if cfg.include_previous and u_prev is not None and self.samples > 1:
             U[1] = u_prev
+        n_data = 0
         if data is not None:
-            n = min(int(cfg.data_candidates), len(data), self.samples - 2)
-            if n > 0:
-                U[self.samples - n:] = data[-n:]
+            n_data = min(int(cfg.data_candidates), len(data), self.samples - 2)
+            if n_data > 0:
+                U[self.samples - n_data:] = data[-n_data:]
+        directions = self.direction_slice(u_prev, n_data)
+        if directions.stop > directions.start:
+            n = directions.stop - directions.start
+            U[directions, 0] = wrap_angle(2.0 * np.pi * np.arange(n) / n)
+            U[directions, 1] = 0.0
         return U
+
+    def direction_slice(self, u_prev: np.ndarray | None, n_data: int = 0) -> slice:
+        """The rollouts whose first control is a ``direction_candidates`` push: none with ``u_prev``."""
+        n = 0 if u_prev is not None else max(min(int(self.cfg.direction_candidates), self.samples - 2 - n_data), 0)
+        end = self.samples - n_data
+        return slice(end - n, end)
 
     def score(self, batch: RolloutBatch, j0: int, u0: np.ndarray, u_prev: np.ndarray | None,
               risk: np.ndarray | None = None, later_switch: np.ndarray | None = None) -> np.ndarray:
@@ -161,8 +174,13 @@ class SamplingPlanner:
                      and np.hypot(*(pose[:2] - ref.points[j0, :2])) <= cfg.switch_cost_horizon_m)
         u0, later_switch = self._roll_out(batch, up, data, track)
         cost = self.score(batch, j0, u0, up, self._risk(model, u0), later_switch)
-        if reachable is not None and cfg.unreachable_cost_m:
-            cost += cfg.unreachable_cost_m * ~np.asarray(reachable(u0.astype(np.float64)), bool)
+        if reachable is not None and (cfg.unreachable_cost_m or cfg.direction_candidates):
+            refused = ~np.asarray(reachable(u0.astype(np.float64)), bool)
+            if cfg.unreachable_cost_m:
+                cost += cfg.unreachable_cost_m * refused
+            n_data = 0 if data is None else max(min(int(cfg.data_candidates), len(data), self.samples - 2), 0)
+            directions = self.direction_slice(up, n_data)
+            cost[directions] = np.where(refused[directions], np.inf, cost[directions])
         if footprint is not None and cfg.reach_cost_weight:
             cost += cfg.reach_cost_weight * footprint_outside(batch.traj, *footprint)
         q = int(np.argmin(cost))

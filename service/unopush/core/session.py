@@ -13,6 +13,7 @@ from unopush.core.dataset import PushDataset
 from unopush.core.execution import ExecStep, ExecutionConfig, PushExecutor, PushOutcome
 from unopush.core.mpc import MPCConfig
 from unopush.core.mpc_reference import PreparedReference
+from unopush.core.plan_note import PlanNote
 from unopush.core.planner import SamplingPlanner
 from unopush.core.progress import Progress
 from unopush.core.trajectories import Reference
@@ -43,6 +44,9 @@ class TickOutput:
     # the executor's phase this tick ("reposition", "hop", "approach", "push", "done"; "" when none
     # ran): in the run record, to tell where a run's ticks went
     step: str = ""
+    # the MPC's choice when this tick planned a new control, else None: in the run record, to tell
+    # which controls preceded a divergence
+    plan: PlanNote | None = None
 
 
 def _hold(pusher) -> np.ndarray:
@@ -207,6 +211,7 @@ class Tracker:
         self.mpc_result = None
         self._push_errors: list[float] = []  # error (m) at the end of each touched push
         self._relax = 0  # controls left to choose without the smoothness constraints
+        self._planned_relaxed = False  # the last control was chosen without u_prev
         self.recoveries = 0
         self.reapproaches = 0   # re-approaches from the virtual circle after empty pushes
         self.disturbances = 0   # pushes whose motion was too large to be data
@@ -258,9 +263,25 @@ class Tracker:
         step = self.exec.tick(pose, inp.pusher_xy) if self.exec.busy else None
         if step is not None and step.finished is not None:
             self._on_outcome(step.finished)
+        plan, planned_before = None, self.mpc_result
         if not self.exec.busy:
             step = self._start_control(pose, inp.pusher_xy)
-        return self._out(step.path, step.speed_mps, step.phase)
+            if self.mpc_result is not planned_before:
+                plan = self._plan_note()
+        out = self._out(step.path, step.speed_mps, step.phase)
+        out.plan = plan
+        return out
+
+    def _plan_note(self) -> PlanNote:
+        r = self.mpc_result
+        costs = np.asarray(r.costs, dtype=float)
+        end = np.asarray(r.best_rollout, dtype=float)[-1]
+        return PlanNote(control=(float(r.control[0]), float(r.control[1])), cost=float(r.cost),
+                        greedy_cost=float(costs[0]) if len(costs) else None,
+                        keep_cost=float(costs[1]) if len(costs) > 1 and not self._planned_relaxed else None,
+                        median_cost=float(np.median(costs)) if len(costs) else None,
+                        relaxed=self._planned_relaxed, progress_index=self.progress_index,
+                        target_index=int(r.target_index), predicted_end=(float(end[0]), float(end[1]), float(end[2])))
 
     def _reached_goal(self, pose: np.ndarray) -> bool:
         c, M, j = self.cfg, len(self.ref), self.progress_index
@@ -290,6 +311,7 @@ class Tracker:
         if self._relax > 0:
             self._relax -= 1
             u_prev = None
+        self._planned_relaxed = u_prev is None
         planner = self._planner
         if c.far_lookahead > 0 and self.error_m > c.far_error_m:
             planner = self._far_planner

@@ -46,7 +46,18 @@ COMMAND_SCHEMA: dict[str, Any] = {
     "properties": {"tick": {"type": "integer"}, "speed_mps": {"type": "number"}, "phase": {"type": "string"},
                    "step": {"type": "string", "description": "the executor's phase: reposition, hop, approach, "
                             "push, done (empty when none ran)"},
-                   "path": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}}},
+                   "path": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}},
+                   "plan": {"type": "object", "description": "on ticks that planned a new control: the MPC's "
+                            "choice (unopush.core.plan_note.PlanNote; costs in m, control in rad)",
+                            "properties": {"control": {"type": "array", "items": {"type": "number"}},
+                                           "cost": {"type": "number"},
+                                           "greedy_cost": {"type": ["number", "null"]},
+                                           "keep_cost": {"type": ["number", "null"]},
+                                           "median_cost": {"type": ["number", "null"]},
+                                           "relaxed": {"type": "boolean"},
+                                           "progress_index": {"type": "integer"},
+                                           "target_index": {"type": "integer"},
+                                           "predicted_end": {"type": "array", "items": {"type": "number"}}}}},
 }
 
 

@@ -230,9 +230,11 @@ class TickLoop:
             self._error_sum_m += float(out.error_m)
             self._error_n += 1
         self.record.log("/object_pose", pose)
-        self.record.log("/command", {"tick": tick.index, "path": np.asarray(out.path).round(5).tolist(),
-                                     "speed_mps": out.speed_mps, "phase": out.phase,
-                                     "step": out.step})
+        command = {"tick": tick.index, "path": np.asarray(out.path).round(5).tolist(),
+                   "speed_mps": out.speed_mps, "phase": out.phase, "step": out.step}
+        if out.plan is not None:
+            command["plan"] = out.plan.to_json()
+        self.record.log("/command", command)
         fb = GoalFeedback(goal_id=self.goal_id, state=phase, tick=tick.index, pushes=out.pushes_done,
                           progress=float(out.progress), error_mm=float(out.error_m) * 1e3,
                           mae_mm=self._error_sum_m / max(self._error_n, 1) * 1e3, pose=[pose.x, pose.y, pose.theta],
