@@ -167,3 +167,27 @@ def test_direction_candidates_push_from_every_side_only_without_u_prev(models):
     free = planner.plan(POSE, 0, models, np.random.default_rng(7), None)
     blocked = planner.plan(POSE, 0, models, np.random.default_rng(7), None, reachable=lambda U: ~refuse[:len(U)])
     assert np.all(np.isinf(blocked.costs[-8:])) and np.allclose(blocked.costs[:-8], free.costs[:-8])
+
+
+def test_direction_candidates_can_pay_the_switch(models):
+    cfg = replace(MPCConfig(), direction_candidates=8)
+    free = SamplingPlanner(circle(0.15).points, cfg).plan(POSE, 0, models, np.random.default_rng(7), None)
+    charged = SamplingPlanner(circle(0.15).points, replace(cfg, direction_switch_cost=True)).plan(
+        POSE, 0, models, np.random.default_rng(7), None)
+    assert np.allclose(charged.costs[-8:], free.costs[-8:] + cfg.switch_cost_m)
+    assert np.allclose(charged.costs[:-8], free.costs[:-8])
+
+
+def test_direction_candidates_wait_for_an_offset(models):
+    cfg = replace(MPCConfig(), direction_candidates=8, direction_error_m=0.01)
+    ref = circle(0.15).points
+    near = ref[3] + np.array([0.0, 0.004, 0.0])  # 4 mm off
+    far = ref[3] + np.array([0.0, 0.02, 0.0])    # 20 mm off
+    plans = {}
+    for name, pose in (("near", near), ("far", far)):
+        for c in (cfg, replace(cfg, direction_candidates=0)):
+            plans[name, c.direction_candidates] = SamplingPlanner(ref, c).plan(pose, 0, models,
+                                                                               np.random.default_rng(7), None)
+    assert np.array_equal(plans["near", 8].costs, plans["near", 0].costs)  # near the path: nothing changes
+    assert not np.array_equal(plans["far", 8].costs[-8:], plans["far", 0].costs[-8:])
+    assert np.array_equal(plans["far", 8].costs[:-8], plans["far", 0].costs[:-8])

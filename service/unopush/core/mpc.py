@@ -77,6 +77,10 @@ class MPCConfig:
     desired motion maps back to that face, so all rollouts keep an offset of the path alike
     (docs/algorithm.md, "A box that keeps its offset"); these candidates let Gamma judge pushes from
     other faces. A candidate whose push ``plan``'s ``reachable`` refuses is never chosen. 0 disables.
+    direction_error_m: the direction candidates join only while the object is farther than this
+    (m) from the reference's nearest waypoint (an offset to correct, not the pushes along the path).
+    direction_switch_cost: the direction candidates pay ``switch_cost_m`` (each is a reposition to
+    another side), so they win only where they save more than a switch.
     See docs/algorithm.md for the measured effect of every deviation.
     """
 
@@ -104,6 +108,8 @@ class MPCConfig:
     risk_weight: float = 0.0
     data_candidates: int = 0
     direction_candidates: int = 0
+    direction_error_m: float = 0.0
+    direction_switch_cost: bool = False
     unreachable_cost_m: float = 0.0
     reach_cost_weight: float = 0.0
 

@@ -67,6 +67,7 @@ class SamplingPlanner:
         self.perturbed_steps = 1 if cfg.later_perturb_scale == 0.0 else self.horizon
         self._perturb_std = np.array([cfg.perturb_xy_m, cfg.perturb_xy_m, cfg.perturb_theta_rad])
         self._batches: dict[tuple[type, np.dtype], RolloutBatch] = {}
+        self._offset_m = np.inf  # this plan's distance (m) to the reference (direction_error_m)
 
     # -- phases --------------------------------------------------------------------------------
     def search_start(self, pose: np.ndarray, progress_index: int) -> int:
@@ -113,8 +114,10 @@ class SamplingPlanner:
         return U
 
     def direction_slice(self, u_prev: np.ndarray | None, n_data: int = 0) -> slice:
-        """The rollouts whose first control is a ``direction_candidates`` push: none with ``u_prev``."""
-        n = 0 if u_prev is not None else max(min(int(self.cfg.direction_candidates), self.samples - 2 - n_data), 0)
+        """The rollouts whose first control is a ``direction_candidates`` push: none with ``u_prev`` or
+        while this plan's pose is within ``direction_error_m`` of the reference."""
+        on = u_prev is None and self._offset_m > self.cfg.direction_error_m
+        n = max(min(int(self.cfg.direction_candidates), self.samples - 2 - n_data), 0) if on else 0
         end = self.samples - n_data
         return slice(end - n, end)
 
@@ -169,6 +172,7 @@ class SamplingPlanner:
         step = getattr(model, "typical_step_m", None) if cfg.clamp_desired else None
         batch.start(pose[0], pose[1], rt[j0] + float(wrap_angle(pose[2] - rt[j0])), j0, float(step) if step else None)
         up = None if u_prev is None else np.asarray(u_prev, dtype=float)
+        self._offset_m = float(np.hypot(*(pose[:2] - ref.points[j0, :2])))
         data = getattr(getattr(model, "dataset", None), "controls", None) if cfg.data_candidates else None
         track = bool(up is not None and cfg.switch_cost_m and cfg.switch_cost_horizon_m > 0
                      and np.hypot(*(pose[:2] - ref.points[j0, :2])) <= cfg.switch_cost_horizon_m)
@@ -181,6 +185,11 @@ class SamplingPlanner:
             n_data = 0 if data is None else max(min(int(cfg.data_candidates), len(data), self.samples - 2), 0)
             directions = self.direction_slice(up, n_data)
             cost[directions] = np.where(refused[directions], np.inf, cost[directions])
+        if cfg.direction_candidates and cfg.direction_switch_cost:
+            # a push from another side is a reposition: it pays the switch like any control failing the
+            # smoothening test, so it wins only when it saves more than that (an offset kept over the horizon)
+            n_data = 0 if data is None else max(min(int(cfg.data_candidates), len(data), self.samples - 2), 0)
+            cost[self.direction_slice(up, n_data)] += cfg.switch_cost_m
         if footprint is not None and cfg.reach_cost_weight:
             cost += cfg.reach_cost_weight * footprint_outside(batch.traj, *footprint)
         q = int(np.argmin(cost))
