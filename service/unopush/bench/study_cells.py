@@ -50,6 +50,7 @@ class StackOptions:
     timeout_s: float = 900.0
     anchor: str = "auto"
     verbose: bool = False
+    tags_file: Path | None = None  # the sidecar's tag map (study_tags.study_tag_map); None: the default map
 
 
 def cell_row(cell: Cell, label: str) -> dict:
@@ -119,7 +120,7 @@ def run_cells(cells: list[Cell], opts: StackOptions, on_row: Callable[[dict], No
         return run_scene_cells(cells, opts, on_row)
     rows: list[dict] = []
     config = StackConfig(lockstep=True, object="X", perception=opts.perception, camera=opts.perception,
-                         store_dir=opts.store, runs_dir=opts.runs)
+                         store_dir=opts.store, runs_dir=opts.runs, tags_file=opts.tags_file)
     try:
         with study_stack(config, echo=opts.verbose) as stack:
             cli = argparse.Namespace(connect=stack.endpoint, prefix=config.prefix)

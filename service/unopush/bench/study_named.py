@@ -35,6 +35,7 @@ from unopush.bench import study_figures, study_report
 from unopush.bench.study_cells import Cell, StackOptions, run_cells
 from unopush.bench.study_defs import NOT_BUILT, STUDIES, Study
 from unopush.bench.study_stacks import LIVE
+from unopush.bench.study_tags import study_tag_map
 from unopush.service.model_store import atomic_write_bytes
 
 __doc__ = __doc__.format(
@@ -161,8 +162,9 @@ def main(name: str, argv: list[str]) -> int:
     cells = study.quick(objects) if a.quick else study.cells(objects, seeds)
     cells = [replace(c, seed=seeds[0]) for c in cells] if a.quick else cells
     cells = [study.place(c) for c in cells]
+    tags = study_tag_map([c.object for c in cells], a.out) if a.perception else None
     opts = StackOptions(perception=a.perception, store=a.out / "models", runs=a.out / "runs", timeout_s=a.timeout,
-                        verbose=a.log_level in ("DEBUG", "INFO"))
+                        verbose=a.log_level in ("DEBUG", "INFO"), tags_file=tags)
     print(f"unopush study {name}: {len(cells)} runs on {min(a.jobs, len(cells))} stack(s)", file=sys.stderr)
     started = time.monotonic()
     rows = run_study(cells, opts, a.jobs)

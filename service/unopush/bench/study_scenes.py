@@ -144,7 +144,8 @@ def _aborted(cell: Cell, reason: str) -> dict:
 def _stack(opts: StackOptions, scene: tuple[str, ...]):
     """A started stack for the scene, registered for interrupts (``study_stacks``)."""
     return study_stack(StackConfig(lockstep=True, object="X", perception=opts.perception, camera=opts.perception,
-                                   store_dir=opts.store, runs_dir=opts.runs, extra_sim_args=list(scene)),
+                                   store_dir=opts.store, runs_dir=opts.runs, extra_sim_args=list(scene),
+                                   tags_file=opts.tags_file),
                        echo=opts.verbose)
 
 

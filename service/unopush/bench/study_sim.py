@@ -33,7 +33,9 @@ import statistics
 import sys
 import time
 import uuid
+from pathlib import Path
 
+from unopush.bench.study_tags import study_tag_map
 from unopush.client.common import Client
 from unopush.client.goals import submit_and_wait
 from unopush.protocol import GoalResult
@@ -102,8 +104,9 @@ def _learn(client: Client, obj: str, name: str, args) -> None:
 
 
 def run(args) -> dict:
+    tags = study_tag_map(args.objects, Path(args.runs)) if args.perception else None
     config = StackConfig(lockstep=True, object="X", perception=args.perception, camera=args.perception,
-                         store_dir=args.store, runs_dir=args.runs, service_config=args.service_config)
+                         store_dir=args.store, runs_dir=args.runs, service_config=args.service_config, tags_file=tags)
     runs = []
     with Stack(config, echo=args.verbose) as stack:
         cli = argparse.Namespace(connect=stack.endpoint, prefix=config.prefix)
