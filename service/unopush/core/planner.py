@@ -101,17 +101,19 @@ class SamplingPlanner:
             limit_change(U[1:] if cfg.include_greedy else U, u_prev, cfg.max_change)
         if cfg.include_previous and u_prev is not None and self.samples > 1:
             U[1] = u_prev
-        n_data = 0
-        if data is not None:
-            n_data = min(int(cfg.data_candidates), len(data), self.samples - 2)
-            if n_data > 0:
-                U[self.samples - n_data:] = data[-n_data:]
+        n_data = self._data_count(data)
+        if n_data > 0:
+            U[self.samples - n_data:] = data[-n_data:]
         directions = self.direction_slice(u_prev, n_data)
         if directions.stop > directions.start:
             n = directions.stop - directions.start
             U[directions, 0] = wrap_angle(2.0 * np.pi * np.arange(n) / n)
             U[directions, 1] = 0.0
         return U
+
+    def _data_count(self, data: np.ndarray | None) -> int:
+        """How many rollouts the ``data_candidates`` take (none without data)."""
+        return 0 if data is None else max(min(int(self.cfg.data_candidates), len(data), self.samples - 2), 0)
 
     def direction_slice(self, u_prev: np.ndarray | None, n_data: int = 0) -> slice:
         """The rollouts whose first control is a ``direction_candidates`` push: none with ``u_prev`` or
@@ -178,18 +180,16 @@ class SamplingPlanner:
                      and np.hypot(*(pose[:2] - ref.points[j0, :2])) <= cfg.switch_cost_horizon_m)
         u0, later_switch = self._roll_out(batch, up, data, track)
         cost = self.score(batch, j0, u0, up, self._risk(model, u0), later_switch)
-        if reachable is not None and (cfg.unreachable_cost_m or cfg.direction_candidates):
+        directions = self.direction_slice(up, self._data_count(data))
+        if reachable is not None and (cfg.unreachable_cost_m or directions.stop > directions.start):
             refused = ~np.asarray(reachable(u0.astype(np.float64)), bool)
             if cfg.unreachable_cost_m:
                 cost += cfg.unreachable_cost_m * refused
-            n_data = 0 if data is None else max(min(int(cfg.data_candidates), len(data), self.samples - 2), 0)
-            directions = self.direction_slice(up, n_data)
             cost[directions] = np.where(refused[directions], np.inf, cost[directions])
-        if cfg.direction_candidates and cfg.direction_switch_cost:
+        if cfg.direction_switch_cost:
             # a push from another side is a reposition: it pays the switch like any control failing the
             # smoothening test, so it wins only when it saves more than that (an offset kept over the horizon)
-            n_data = 0 if data is None else max(min(int(cfg.data_candidates), len(data), self.samples - 2), 0)
-            cost[self.direction_slice(up, n_data)] += cfg.switch_cost_m
+            cost[directions] += cfg.switch_cost_m
         if footprint is not None and cfg.reach_cost_weight:
             cost += cfg.reach_cost_weight * footprint_outside(batch.traj, *footprint)
         q = int(np.argmin(cost))
