@@ -117,8 +117,17 @@ class ServiceStack:
     def wait_result(self, goal_id: str, timeout_s: float) -> GoalResult:
         payload = json.dumps({"schema": 1, "goal_id": goal_id, "wait": True}).encode()
         replies = get_blocking(self.session, self.keys.goal_result_query, payload, timeout_s)
-        assert replies, f"no result for {goal_id} within {timeout_s} s"
+        assert replies, f"no result for {goal_id} within {timeout_s} s\n{self.process_report()}"
         return decode(GoalResult, replies[0])
+
+    def process_report(self) -> str:
+        """Each child's state and the tail of its output, for a failing test to show."""
+        parts = []
+        for proc in (self.service, self.sidecar, self.sim):
+            if proc is not None and proc.proc is not None:
+                state = "running" if proc.alive else f"exited {proc.proc.returncode}"
+                parts.append(f"--- {proc.name}: {state}\n" + "\n".join(list(proc.lines)[-80:]))
+        return "\n".join(parts)
 
     def reset(self, object_name: str | None = None, pose=(-0.02, -0.15, 0.0)) -> None:
         """Put the object (back) where a 0.15 m circle anchored at it lies inside the workspace, and

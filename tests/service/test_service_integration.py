@@ -79,7 +79,7 @@ def test_learned_model_tracks_a_circle_from_the_cli(stack, learned):
     stack.reset()
     out = subprocess.run([str(BIN / "unopush"), "track", "circle", "--radius", "0.15", "--model", learned,
                           *stack.common, "--json"], capture_output=True, text=True, timeout=TRACK_TIMEOUT_S)
-    assert out.returncode == 0, out.stdout + out.stderr
+    assert out.returncode == 0, out.stdout + out.stderr + stack.process_report()
     result = json.loads(out.stdout.strip().splitlines()[-1])
     assert set(result) >= {"goal_id", "status", "mae_mm", "max_error_mm", "steps", "duration_s", "pose_source",
                            "record"}

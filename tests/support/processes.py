@@ -18,6 +18,11 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
+# diagnosis: `UNOPUSH_TEST_ZENOH_LOG=warn,zenoh_transport=debug pytest` logs Zenoh in the test process
+# (tests/conftest.py) and in the long-running children named here, but not in command-line children,
+# whose stdout tests parse (Zenoh logs to stdout)
+ZENOH_LOG = os.environ.pop("UNOPUSH_TEST_ZENOH_LOG", "")
+ZENOH_LOGGED = ("service", "sim", "up", "uno-perception")
 
 
 class ManagedProcess:
@@ -27,6 +32,8 @@ class ManagedProcess:
         self.name = name
         self.ready_timeout_s = ready_timeout_s
         self.env = {**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})}
+        if ZENOH_LOG and name in ZENOH_LOGGED:
+            self.env["UNOPUSH_ZENOH_LOG"] = ZENOH_LOG
         self.cwd = cwd or REPO
         self.lines: deque[str] = deque(maxlen=2000)
         self.proc: subprocess.Popen[str] | None = None

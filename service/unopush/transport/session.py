@@ -31,6 +31,7 @@ MODES = ("peer", "client", "router")
 DEFAULT_MODE = "client"
 ENV_USER = "UNOPUSH_ZENOH_USER"          # router credentials of a process (a systemd unit's environment file)
 ENV_PASSWORD = "UNOPUSH_ZENOH_PASSWORD"
+ENV_ZENOH_LOG = "UNOPUSH_ZENOH_LOG"      # a RUST_LOG-style filter: Zenoh's own log on stdout (diagnosis)
 
 Endpoints = tuple[str, ...]
 
@@ -168,6 +169,9 @@ def explain(exc: BaseException) -> str:
 _process_options: ZenohConfig | None = None
 
 
+_zenoh_logging = False
+
+
 def set_process_options(config: ZenohConfig | None) -> None:
     """Make ``open_session`` take every option a caller's config leaves unset from ``config``.
 
@@ -186,10 +190,20 @@ def open_session(config: ZenohConfig) -> zenoh.Session:
         config = config.over(_process_options)
     config = with_environment_credentials(config)
     conf = config.to_zenoh()
+    _zenoh_logging_from_environment()
     try:
         return zenoh.open(conf)
     except Exception as exc:  # zenoh raises ZError, a plain Exception subclass
         raise TransportError(f"cannot open a Zenoh session to {config.describe()}: {explain(exc)}") from exc
+
+
+def _zenoh_logging_from_environment() -> None:
+    """Zenoh's own log (link losses, lease expiries), once per process, when ``UNOPUSH_ZENOH_LOG`` holds a
+    ``RUST_LOG``-style filter such as ``warn,zenoh_transport=debug``. Zenoh writes it to stdout."""
+    global _zenoh_logging
+    if not _zenoh_logging and os.environ.get(ENV_ZENOH_LOG):
+        _zenoh_logging = True
+        zenoh.init_log_from_env_or(os.environ[ENV_ZENOH_LOG])
 
 
 def with_environment_credentials(config: ZenohConfig, environ: Mapping[str, str] | None = None) -> ZenohConfig:
@@ -224,6 +238,7 @@ def open_router(listen: str, config_file: str | None = None) -> zenoh.Session:
         conf = router_config(listen, config_file)
     except ConfigError as exc:
         raise TransportError(f"invalid router configuration: {exc}") from exc
+    _zenoh_logging_from_environment()
     try:
         return zenoh.open(conf)
     except Exception as exc:
