@@ -9,6 +9,7 @@ import threading
 from types import SimpleNamespace
 
 import pytest
+import zenoh
 from unopush.client.async_api import AsyncGoalHandle
 from unopush.errors import GoalTimeout, TransportError
 from unopush.protocol import Goal, GoalFeedback, GoalResult, Keys
@@ -64,6 +65,36 @@ async def lost_service() -> None:
 
 def test_a_lost_service_ends_the_feedback_and_the_result_with_transport_error():
     asyncio.run(lost_service())
+
+
+def token(kind) -> SimpleNamespace:
+    return SimpleNamespace(kind=kind)
+
+
+async def token_flicker(monkeypatch, back: bool) -> str:
+    """The service's token goes; it comes back within the grace (a dropped link reconnecting) or not."""
+    monkeypatch.setattr("unopush.client.async_api.SERVICE_GONE_GRACE_S", 0.2)
+    handle = handle_on(asyncio.get_running_loop())
+    calls = [(handle._on_service_token, token(zenoh.SampleKind.DELETE))]
+    if back:
+        calls.append((handle._on_service_token, token(zenoh.SampleKind.PUT)))
+    from_a_thread(*calls)
+    await asyncio.sleep(0.5)
+    if back:
+        from_a_thread((handle._loop.call_soon_threadsafe, handle._on_result,
+                       GoalResult(goal_id="g1", status="succeeded").to_bytes()))
+    try:
+        return (await handle.result(timeout_s=1.0)).status
+    except TransportError as exc:
+        return str(exc)
+
+
+def test_a_token_back_within_the_grace_keeps_the_goal(monkeypatch):
+    assert asyncio.run(token_flicker(monkeypatch, back=True)) == "succeeded"
+
+
+def test_a_token_gone_past_the_grace_loses_the_goal(monkeypatch):
+    assert "went away" in asyncio.run(token_flicker(monkeypatch, back=False))
 
 
 async def no_result_in_time() -> None:

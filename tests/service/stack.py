@@ -115,10 +115,18 @@ class ServiceStack:
         return q
 
     def wait_result(self, goal_id: str, timeout_s: float) -> GoalResult:
+        """The goal's result. A waiting query ends early without a reply when the service's link to the
+        router drops for a moment (its queryable goes with it); it is asked again until ``timeout_s``."""
         payload = json.dumps({"schema": 1, "goal_id": goal_id, "wait": True}).encode()
-        replies = get_blocking(self.session, self.keys.goal_result_query, payload, timeout_s)
-        assert replies, f"no result for {goal_id} within {timeout_s} s\n{self.process_report()}"
-        return decode(GoalResult, replies[0])
+        deadline = time.monotonic() + timeout_s
+        while (left := deadline - time.monotonic()) > 0:
+            replies = get_blocking(self.session, self.keys.goal_result_query, payload, left)
+            if replies:
+                return decode(GoalResult, replies[0])
+            if self.service is not None and not self.service.alive:
+                break
+            time.sleep(0.5)
+        raise AssertionError(f"no result for {goal_id} within {timeout_s} s\n{self.process_report()}")
 
     def process_report(self) -> str:
         """Each child's state and the tail of its output, for a failing test to show."""
@@ -197,9 +205,17 @@ class AsyncGoalClient:
         return await self.query(self.keys.goal_cancel, {"schema": 1, "goal_id": goal_id}, timeout_s=10.0)
 
     async def result(self, goal_id: str, timeout_s: float) -> GoalResult:
-        reply = await self.query(self.keys.goal_result_query, {"schema": 1, "goal_id": goal_id, "wait": True},
-                                 timeout_s)
-        return decode(GoalResult, reply)
+        """As ServiceStack.wait_result: asked again after an early end without a reply."""
+        import asyncio
+
+        request = json.dumps({"schema": 1, "goal_id": goal_id, "wait": True}).encode()
+        deadline = time.monotonic() + timeout_s
+        while (left := deadline - time.monotonic()) > 0:
+            replies = await self.az.get(self.keys.goal_result_query, request, left)
+            if replies:
+                return decode(GoalResult, replies[0])
+            await asyncio.sleep(0.5)
+        raise AssertionError(f"no result for {goal_id} within {timeout_s} s")
 
     def feedback(self, goal_id: str):
         """An asyncio.Queue receiving the goal's feedback messages (dicts)."""

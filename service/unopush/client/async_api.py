@@ -31,7 +31,7 @@ from typing import Any
 import zenoh
 
 from unopush.client.api import CANCEL_AND_WAIT_S, QUERY_TIMEOUT_S, UnoPushClient, as_goal
-from unopush.client.goal_handle import POLL_EVERY_S, FeedbackCallback, undeclare_all
+from unopush.client.goal_handle import POLL_EVERY_S, SERVICE_GONE_GRACE_S, FeedbackCallback, undeclare_all
 from unopush.client.goals import Reference, learning_goal, tracking_goal
 from unopush.errors import GoalTimeout, ProtocolError, TransportError, UnoPushError
 from unopush.protocol import (
@@ -68,6 +68,7 @@ class AsyncGoalHandle:
         self._changed = asyncio.Event()
         self._result: asyncio.Future[GoalResult] = loop.create_future()
         self._subscribers: list[Any] = []
+        self._gone_timer: asyncio.TimerHandle | None = None  # runs out SERVICE_GONE_GRACE_S after the token went
 
     # -- Zenoh side (worker thread / Zenoh threads) -------------------------------------------------
     def subscribe(self) -> None:
@@ -83,8 +84,8 @@ class AsyncGoalHandle:
         ]
 
     def _on_service_token(self, sample: zenoh.Sample) -> None:
-        if sample.kind == zenoh.SampleKind.DELETE:
-            self._loop.call_soon_threadsafe(self._on_service_gone)
+        lost = sample.kind == zenoh.SampleKind.DELETE
+        self._loop.call_soon_threadsafe(self._on_token_change, lost)
 
     def unsubscribe(self) -> None:
         undeclare_all(self._subscribers)
@@ -105,6 +106,14 @@ class AsyncGoalHandle:
             self._settle(decode(GoalResult, raw))
         except ProtocolError as exc:
             self._fail(exc)
+
+    def _on_token_change(self, lost: bool) -> None:
+        """The token went (the goal is lost unless it is back within the grace) or came back."""
+        if self._gone_timer is not None:
+            self._gone_timer.cancel()
+            self._gone_timer = None
+        if lost and not self._result.done():
+            self._gone_timer = self._loop.call_later(SERVICE_GONE_GRACE_S, self._on_service_gone)
 
     def _on_service_gone(self) -> None:
         self._fail(TransportError(f"the service went away while goal {self.goal_id} was running (its liveliness "

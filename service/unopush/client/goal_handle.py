@@ -1,8 +1,11 @@
 """Following one submitted goal: its feedback, its result, cancelling it.
 
 While a goal is followed the handle watches the service's liveliness token (``alive/service``): a
-service that dies or freezes takes its goals with it, so :meth:`GoalHandle.wait` stops at once with a
-``TransportError`` saying so, instead of waiting out its timeout."""
+service that dies or freezes takes its goals with it, so :meth:`GoalHandle.wait` stops with a
+``TransportError`` saying so, instead of waiting out its timeout. It waits
+:data:`SERVICE_GONE_GRACE_S` for the token to come back first: a link to the router that drops for a
+moment (a stalled machine lets its lease run out) takes the token away and brings it back on
+reconnection, and the goal ran on meanwhile."""
 
 from __future__ import annotations
 
@@ -26,6 +29,7 @@ log = logging.getLogger(__name__)
 FeedbackCallback = Callable[[GoalFeedback], None]
 POLL_EVERY_S = 5.0     # ask for the result this often, in case its sample was missed
 WAKE_EVERY_S = 0.2     # how long the waiting thread sleeps at most (Ctrl-C is seen at once anyway)
+SERVICE_GONE_GRACE_S = 3.0  # a service token gone this long means the service is (a reconnection is quicker)
 
 
 class GoalHandle:
@@ -50,13 +54,22 @@ class GoalHandle:
                                        lambda s: self._events.put(("res", s.payload.to_bytes()))),
         ]
         self.service_gone = threading.Event()
+        self._token_lost_at: float | None = None  # monotonic time the token went, None while it is there
         self._subscribers.append(session.liveliness().declare_subscriber(keys.alive("service"),
                                                                          self._on_service_token, history=True))
 
     def _on_service_token(self, sample: zenoh.Sample) -> None:
         if sample.kind == zenoh.SampleKind.DELETE:
-            self.service_gone.set()
+            self._token_lost_at = time.monotonic()
             self._events.put(("gone", b""))
+        else:
+            self._token_lost_at = None  # back: the link had dropped for a moment
+
+    def _service_gone_for_good(self) -> bool:
+        lost_at = self._token_lost_at
+        if lost_at is not None and time.monotonic() - lost_at >= SERVICE_GONE_GRACE_S:
+            self.service_gone.set()
+        return self.service_gone.is_set()
 
     def wait(self, timeout_s: float | None = None) -> GoalResult:
         """Block until the result (calling ``on_feedback`` meanwhile); GoalTimeout after ``timeout_s``."""
@@ -73,7 +86,7 @@ class GoalHandle:
                 return self._finish(decode(GoalResult, raw))
             if kind == "fb":
                 self._on_feedback(raw)
-            if self.service_gone.is_set():
+            if self._service_gone_for_good():
                 raise TransportError(f"the service went away while goal {self.goal_id} was running (its liveliness "
                                      f"token {self.client.keys.alive('service')} is gone); the goal is lost")
             if time.monotonic() >= next_poll:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 
@@ -23,8 +24,8 @@ class PlanNote:
     predicted_end: tuple[float, float, float]
 
     def to_json(self) -> dict:
-        def r(v):
-            return None if v is None else round(float(v), 6)
+        def r(v):  # an infinite cost (a rollout the constraints rule out) is null: JSON has no Infinity
+            return None if v is None or not math.isfinite(v) else round(float(v), 6)
         return {"control": [r(v) for v in self.control], "cost": r(self.cost), "greedy_cost": r(self.greedy_cost),
                 "keep_cost": r(self.keep_cost), "median_cost": r(self.median_cost), "relaxed": self.relaxed,
                 "progress_index": self.progress_index, "target_index": self.target_index,
