@@ -35,7 +35,7 @@ struct TransportOptions {
   std::string prefix = "uno/panda";
   std::string camera = "top";
   std::string pythonpath;  // extra site dirs, ':'-separated (default: the venv's site-packages, compiled in)
-  int link_lease_ms = 1000;
+  int link_lease_ms = 3000;  // as unopush.transport.session.LINK_LEASE_MS
 
   // the endpoints in a few words, for messages and the status detail
   std::string describe() const {

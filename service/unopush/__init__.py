@@ -9,6 +9,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from unopush.blas_kernels import pin_blas_kernels
+
+pin_blas_kernels()  # before anything loads numpy: the same digits on every machine (unopush/blas_kernels.py)
+
 __version__ = "0.1.0"
 
 # public name -> the module that defines it (imported by __getattr__ on first use)

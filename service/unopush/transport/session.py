@@ -1,8 +1,8 @@
 """Opening Zenoh sessions the way every UNO Push process does: the one place a Zenoh config is built.
 
 Without a Zenoh config file, a session is a client of one router (``tcp/127.0.0.1:7447``) with
-multicast scouting off (deterministic, works in sandboxes) and a short link lease so a frozen peer is
-noticed within about a second. A config file (``-c/--zenoh-config``, older name ``--config``, or
+multicast scouting off (deterministic, works in sandboxes) and a 3 s link lease so a frozen peer is
+noticed within about three seconds (2.75 s measured). A config file (``-c/--zenoh-config``, older name ``--config``, or
 ``ZENOH_CONFIG``) replaces these defaults, as it does for zenohd; the explicit options (endpoints, mode,
 ``--cfg KEY:VALUE``) and the credentials of the environment always go on top of it. How the command
 line and the environment fill a :class:`ZenohConfig` is in ``unopush.client.options``.
@@ -26,7 +26,10 @@ import zenoh
 from unopush.errors import ConfigError, TransportError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-LINK_LEASE_MS = 1000  # a frozen peer is seen as gone after ~0.75 s (measured on this machine)
+# a frozen peer is seen as gone after ~2.75 s (measured). 1 s (gone after ~0.75 s) dropped live links on a loaded
+# 2-core CI machine, whose processes stall for a second now and then; the robot does not wait for the
+# lease: the endpoints stop a motion 0.5 s after the last command and the service 0.3 s after the last pose
+LINK_LEASE_MS = 3000
 MODES = ("peer", "client", "router")
 DEFAULT_MODE = "client"
 ENV_USER = "UNOPUSH_ZENOH_USER"          # router credentials of a process (a systemd unit's environment file)
