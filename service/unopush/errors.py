@@ -46,6 +46,10 @@ class EndpointError(UnoPushError):
     """The robot endpoint refused a command or reported a fault."""
 
 
+class EndpointUnanswered(EndpointError):
+    """The robot endpoint did not answer a command within its timeout (frozen, gone, or cut off)."""
+
+
 class SafetyStop(UnoPushError):
     """The pusher was stopped for safety (stale poses, lost peer, run-away)."""
 

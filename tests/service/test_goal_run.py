@@ -29,8 +29,9 @@ class FakeEndpoint:
     workspace = None
     info = None
 
-    def __init__(self, **fail: BaseException):
+    def __init__(self, stop_answered: bool = True, **fail: BaseException):
         self.fail = fail
+        self.stop_answered = stop_answered
         self.calls: list[str] = []
 
     async def _call(self, name: str):
@@ -41,8 +42,9 @@ class FakeEndpoint:
     async def acquire(self):
         await self._call("acquire")
 
-    async def stop(self):
+    async def stop(self) -> bool:
         await self._call("stop")
+        return self.stop_answered
 
     async def retract(self):
         await self._call("retract")
@@ -98,6 +100,13 @@ async def test_failures_and_a_cancel_in_the_wind_down_do_not_keep_the_result_bac
     result = await finish(GoalRun(GOAL, context(tmp_path, endpoint)))
     assert result.status == "aborted" and result.reason == "lease refused: held by other"
     assert endpoint.calls == ["acquire", "stop", "retract", "release"]
+
+
+async def test_no_retract_after_an_unanswered_stop_but_the_lease_is_released(tmp_path):
+    endpoint = FakeEndpoint(stop_answered=False, acquire=EndpointError("the endpoint did not answer"))
+    result = await finish(GoalRun(GOAL, context(tmp_path, endpoint)))
+    assert result.status == "aborted"
+    assert endpoint.calls == ["acquire", "stop", "release"]  # a frozen endpoint: no 1 s wait for a retract
 
 
 async def test_a_huge_reason_is_cut_so_the_result_validates(tmp_path):

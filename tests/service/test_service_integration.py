@@ -194,7 +194,7 @@ async def test_realtime_goal_aborts_when_poses_go_stale(tmp_path):
         assert result.timing["tick_lateness_ms_max"] >= result.timing["tick_lateness_ms_p99"] >= 0.0, result.timing
         assert result.timing["tick_overruns"] >= 0.0
         # whichever safety rule fires first: stale poses (0.3 s), an unanswered command (1 s), or the
-        # endpoint's liveliness lease (~0.75 s)
+        # endpoint's liveliness lease (~2.75 s); no retract after an unanswered stop
         assert any(w in result.reason for w in ("stale", "did not answer", "disappeared")), result.reason
         assert reaction_s < MAX_SAFETY_REACTION_S, reaction_s
         status = await client.query(s.keys.status("service"))

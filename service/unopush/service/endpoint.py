@@ -15,7 +15,7 @@ from collections import Counter
 from collections.abc import Sequence
 
 from unopush.core.workspace import Workspace
-from unopush.errors import EndpointError, ProtocolError
+from unopush.errors import EndpointError, EndpointUnanswered, ProtocolError
 from unopush.protocol import (
     ComponentStatus,
     EeCommand,
@@ -57,7 +57,7 @@ class SentCommand:
 
     def _checked(self, replies: list[bytes]) -> EeCommandReply:
         if not replies:
-            raise EndpointError(f"the endpoint did not answer command {self.seq} ({self.kind})")
+            raise EndpointUnanswered(f"the endpoint did not answer command {self.seq} ({self.kind})")
         try:
             reply = decode(EeCommandReply, replies[0])
         except ProtocolError as exc:
@@ -158,16 +158,21 @@ class EndpointClient:
         replies.add_done_callback(lambda _: self._latencies_ms.append((time.perf_counter() - t0) * 1e3))
         return SentCommand(cmd.seq, kind, replies)
 
-    async def stop(self) -> None:
+    async def stop(self) -> bool:
         """Best effort: a stop must never raise while the service is already handling a fault; a
         failure is logged and counted. Without a lease there is nothing to stop: the endpoint stopped
-        the arm when the lease ended, and its guard would refuse the command anyway."""
+        the arm when the lease ended, and its guard would refuse the command anyway. False when the
+        endpoint did not answer (it will not answer what follows either)."""
         if not self._lease:
-            return
+            return True
         try:
             await self.command("stop", speed_mps=0.0)
+        except EndpointUnanswered as exc:
+            self._failed("stop", exc)
+            return False
         except Exception as exc:  # noqa: BLE001 - best effort, counted
             self._failed("stop", exc)
+        return True
 
     async def retract(self) -> int | None:
         """Best effort: the seq of the accepted retract command, or None (logged and counted)."""

@@ -143,10 +143,21 @@ class GoalRun:
 
     async def _wind_down(self, ticker: Ticker | None) -> None:
         """Stop, retract and release, each best effort: a failure or a second cancel here is logged and
-        the wind-down goes on, so the result is always published."""
+        the wind-down goes on, so the result is always published. No retract after an unanswered stop."""
         endpoint = self.ctx.endpoint
-        for what, step in (("stop", endpoint.stop), ("retract", lambda: self._retract(ticker)),
+        answered = True
+
+        async def stop() -> None:
+            nonlocal answered
+            answered = await endpoint.stop()
+
+        for what, step in (("stop", stop), ("retract", lambda: self._retract(ticker)),
                            ("release", endpoint.release)):
+            if what == "retract" and not answered:
+                # a frozen or vanished endpoint would let the retract wait out its timeout, a second more
+                # before the result; the release is still tried, as the lease must not outlive the goal
+                log.warning("goal %s: the endpoint did not answer the stop; no retract", self.goal.goal_id)
+                continue
             try:
                 await step()
             except asyncio.CancelledError:
