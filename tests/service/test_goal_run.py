@@ -12,7 +12,7 @@ from unopush.errors import EndpointError
 from unopush.protocol import Goal, GoalResult, Keys, MpcParams, decode
 from unopush.service.config import ServiceConfig
 from unopush.service.context import GoalContext, Peers
-from unopush.service.goal_run import GoalRun
+from unopush.service.goal_run import UNANSWERED_RELEASE_S, GoalRun
 
 
 class FakeAz:
@@ -50,7 +50,8 @@ class FakeEndpoint:
         await self._call("retract")
         return None
 
-    async def release(self):
+    async def release(self, timeout_s: float = 1.0):
+        self.release_timeout_s = timeout_s
         await self._call("release")
 
     def recent_latencies(self, n: int) -> list[float]:
@@ -107,6 +108,13 @@ async def test_no_retract_after_an_unanswered_stop_but_the_lease_is_released(tmp
     result = await finish(GoalRun(GOAL, context(tmp_path, endpoint)))
     assert result.status == "aborted"
     assert endpoint.calls == ["acquire", "stop", "release"]  # a frozen endpoint: no 1 s wait for a retract
+    assert endpoint.release_timeout_s == UNANSWERED_RELEASE_S  # nor for the release
+
+
+async def test_an_answered_stop_keeps_the_release_wait(tmp_path):
+    endpoint = FakeEndpoint(acquire=EndpointError("lease refused"))
+    await finish(GoalRun(GOAL, context(tmp_path, endpoint)))
+    assert endpoint.release_timeout_s == 1.0
 
 
 async def test_a_huge_reason_is_cut_so_the_result_validates(tmp_path):

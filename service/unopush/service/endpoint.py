@@ -131,11 +131,12 @@ class EndpointClient:
             raise EndpointError(f"lease refused: {reply.reason or reply.holder}")
         self._lease = reply.lease or ""
 
-    async def release(self) -> None:
-        """Best effort: a failure is logged and counted (the endpoint frees the lease when the token goes)."""
+    async def release(self, timeout_s: float = 1.0) -> None:
+        """Best effort: a failure is logged and counted (the endpoint frees the lease when the token goes;
+        a lease this client still holds is renewed by its next acquire)."""
         try:
             req = LeaseRequest(client_id=self.client_id, lease=self._lease or None).to_bytes()
-            replies = await self.az.get(self.keys.lease_release, req, timeout_s=1.0)
+            replies = await self.az.get(self.keys.lease_release, req, timeout_s=timeout_s)
         except Exception as exc:  # noqa: BLE001 - best effort, counted
             self._failed("release", exc)
             return

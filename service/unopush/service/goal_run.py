@@ -39,6 +39,7 @@ SERVICE_SHUTDOWN = "canceled: the service is shutting down (SIGINT or SIGTERM)"
 
 # at most this many ticks (3 s at 20 Hz) are given to the final retract
 RETRACT_TICKS = 60
+UNANSWERED_RELEASE_S = 0.3  # the release's wait after a stop the endpoint did not answer (else 1 s)
 
 
 def _uncancel() -> None:
@@ -151,8 +152,11 @@ class GoalRun:
             nonlocal answered
             answered = await endpoint.stop()
 
-        for what, step in (("stop", stop), ("retract", lambda: self._retract(ticker)),
-                           ("release", endpoint.release)):
+        async def release() -> None:
+            # after an unanswered stop, a short wait: a frozen endpoint would hold the result back a second
+            await endpoint.release() if answered else await endpoint.release(timeout_s=UNANSWERED_RELEASE_S)
+
+        for what, step in (("stop", stop), ("retract", lambda: self._retract(ticker)), ("release", release)):
             if what == "retract" and not answered:
                 # a frozen or vanished endpoint would let the retract wait out its timeout, a second more
                 # before the result; the release is still tried, as the lease must not outlive the goal
