@@ -26,9 +26,10 @@ import zenoh
 from unopush.errors import ConfigError, TransportError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-# a frozen peer is seen as gone after ~2.75 s (measured). 1 s (gone after ~0.75 s) dropped live links on a loaded
-# 2-core CI machine, whose processes stall for a second now and then; the robot does not wait for the
-# lease: the endpoints stop a motion 0.5 s after the last command and the service 0.3 s after the last pose
+# a frozen peer is seen as gone after ~2.75 s (measured). With 1 s (~0.75 s) clients lost live peers on a
+# loaded 2-core CI machine, most likely a process stalling past the lease (docs/reliability.md, row 14).
+# The robot does not wait for the lease: the endpoints stop a motion 0.5 s after the last command and the
+# service 0.3 s after the last pose
 LINK_LEASE_MS = 3000
 MODES = ("peer", "client", "router")
 DEFAULT_MODE = "client"
