@@ -6,15 +6,13 @@ from __future__ import annotations
 import uuid
 
 import pytest
-import zenoh
 from hypothesis import settings
 from unopush.protocol import Keys
-from unopush.transport.session import ZenohConfig, free_tcp_port, open_router, open_session
+from unopush.transport.session import ZenohConfig, enable_zenoh_log, free_tcp_port, open_router, open_session
 
 from tests.support.processes import ZENOH_LOG
 
-if ZENOH_LOG:
-    zenoh.init_log_from_env_or(ZENOH_LOG)
+enable_zenoh_log(ZENOH_LOG)
 
 # property tests run without a per-example deadline (the machine is shared: a slow example is not a
 # failure) and derandomised, so a CI run tests the same cases as the run before it

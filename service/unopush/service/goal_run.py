@@ -144,31 +144,28 @@ class GoalRun:
 
     async def _wind_down(self, ticker: Ticker | None) -> None:
         """Stop, retract and release, each best effort: a failure or a second cancel here is logged and
-        the wind-down goes on, so the result is always published. No retract after an unanswered stop."""
+        the wind-down goes on, so the result is always published. An endpoint that did not answer the
+        stop (frozen, gone) gets no retract and a short release wait: it would answer neither, and the
+        result would wait out their timeouts; the release is still tried, as the lease must not
+        outlive the goal."""
         endpoint = self.ctx.endpoint
-        answered = True
+        if await self._best_effort("stop", endpoint.stop) is False:
+            log.warning("goal %s: the endpoint did not answer the stop; no retract", self.goal.goal_id)
+            await self._best_effort("release", lambda: endpoint.release(timeout_s=UNANSWERED_RELEASE_S))
+            return
+        await self._best_effort("retract", lambda: self._retract(ticker))
+        await self._best_effort("release", endpoint.release)
 
-        async def stop() -> None:
-            nonlocal answered
-            answered = await endpoint.stop()
-
-        async def release() -> None:
-            # after an unanswered stop, a short wait: a frozen endpoint would hold the result back a second
-            await endpoint.release() if answered else await endpoint.release(timeout_s=UNANSWERED_RELEASE_S)
-
-        for what, step in (("stop", stop), ("retract", lambda: self._retract(ticker)), ("release", release)):
-            if what == "retract" and not answered:
-                # a frozen or vanished endpoint would let the retract wait out its timeout, a second more
-                # before the result; the release is still tried, as the lease must not outlive the goal
-                log.warning("goal %s: the endpoint did not answer the stop; no retract", self.goal.goal_id)
-                continue
-            try:
-                await step()
-            except asyncio.CancelledError:
-                log.warning("goal %s: cancel during the %s of the wind-down ignored", self.goal.goal_id, what)
-                _uncancel()
-            except Exception:  # noqa: BLE001 - the wind-down must reach the result
-                log.exception("goal %s: %s failed during the wind-down", self.goal.goal_id, what)
+    async def _best_effort(self, what: str, step):
+        """``await step()``; its value, or None after a logged failure or an ignored cancel."""
+        try:
+            return await step()
+        except asyncio.CancelledError:
+            log.warning("goal %s: cancel during the %s of the wind-down ignored", self.goal.goal_id, what)
+            _uncancel()
+        except Exception:  # noqa: BLE001 - the wind-down must reach the result
+            log.exception("goal %s: %s failed during the wind-down", self.goal.goal_id, what)
+        return None
 
     def _result(self, status: str, reason: str, mae_mm: float | None, max_mm: float | None,
                 model_name: str | None) -> GoalResult:

@@ -201,13 +201,18 @@ def open_session(config: ZenohConfig) -> zenoh.Session:
         raise TransportError(f"cannot open a Zenoh session to {config.describe()}: {explain(exc)}") from exc
 
 
-def _zenoh_logging_from_environment() -> None:
-    """Zenoh's own log (link losses, lease expiries), once per process, when ``UNOPUSH_ZENOH_LOG`` holds a
-    ``RUST_LOG``-style filter such as ``warn,zenoh_transport=debug``. Zenoh writes it to stdout."""
+def enable_zenoh_log(log_filter: str) -> None:
+    """Zenoh's own log (link losses, lease expiries) for a ``RUST_LOG``-style filter such as
+    ``warn,zenoh_transport=debug``, once per process; Zenoh writes it to stdout."""
     global _zenoh_logging
-    if not _zenoh_logging and os.environ.get(ENV_ZENOH_LOG):
+    if log_filter and not _zenoh_logging:
         _zenoh_logging = True
-        zenoh.init_log_from_env_or(os.environ[ENV_ZENOH_LOG])
+        zenoh.init_log_from_env_or(log_filter)
+
+
+def _zenoh_logging_from_environment() -> None:
+    """Zenoh's own log when ``UNOPUSH_ZENOH_LOG`` holds a filter."""
+    enable_zenoh_log(os.environ.get(ENV_ZENOH_LOG, ""))
 
 
 def with_environment_credentials(config: ZenohConfig, environ: Mapping[str, str] | None = None) -> ZenohConfig:
