@@ -38,3 +38,12 @@ def test_the_goal_and_the_loop_override_the_controller_section():
     assert gc.config.execution.lead_m == 0.001 and gc.config.execution.workspace is None
     assert gc.seed == 11
     assert gc.rng().random() == np.random.default_rng(11).random()  # the goal's one generator
+
+
+def test_the_endpoints_speed_limit_caps_the_travel_speed():
+    fast = load_config(None, {"controller": {"execution": {"travel_speed_mps": 0.2}}})
+    assert goal_controller(goal(), fast, None, speed_limit_mps=0.25).config.execution.travel_speed_mps == 0.2
+    assert goal_controller(goal(), fast, None, speed_limit_mps=0.1).config.execution.travel_speed_mps == 0.1
+    assert goal_controller(goal(), fast, None).config.execution.travel_speed_mps == 0.2  # limit unknown
+    # the push speed is the goal's, never raised or capped here (the goal's schema bounds it)
+    assert goal_controller(goal(speed_mps=0.04), fast, None, speed_limit_mps=0.1).config.execution.speed_mps == 0.04

@@ -1,6 +1,6 @@
 """`unopush study sim [--json] [--objects A,B,C,D | SPEC.json ...] [--settings 1,2,3,4] [--pushes 10]
 [--samples 50] [--horizon 20] [--perception] [--reference circle|square] [--radius-m 0.15] [--side-m 0.2]
-[--anchor auto|object]
+[--anchor auto|object] [--seeds 0,1,2]
 [--service-config FILE] [--controller learned|analytic]`: the paper's transfer study on the PyBullet
 simulation, end to end.
 
@@ -22,7 +22,10 @@ rows are marked ``controller: analytic``.
 
 Every run reports status (and the reason of a failure), MAE / max error (mm, tracking phase), steps
 and duration. The last stdout line is one JSON object ``{"study": "sim", "runs": [...], "summary":
-{...}}``; the summary gives per setting the completion count and the mean MAE over completed runs.
+{...}}``. The summary gives, per setting (``#2``) and per object and setting (``B #2``), the runs, how
+many completed, the mean MAE over the completed ones, their worst max error and the mean steps. With
+``--seeds 0,1,2`` each seed in turn learns its own model on X and runs every object and setting, in one
+stack; each row names its seed. A run gives the same digits as with ``--seed S`` alone.
 """
 
 from __future__ import annotations
@@ -103,6 +106,42 @@ def _learn(client: Client, obj: str, name: str, args) -> None:
         raise RuntimeError(f"learning on {obj} failed: {result}")
 
 
+def _run_seed(client: Client, args, analytic: bool) -> list[dict]:
+    """Learn on X with ``args.seed`` (unless analytic) and track every object in every setting."""
+    runs = []
+    # named for this study alone: another study running at the same time with the same store (other
+    # seed, N or service config) replaced "study-X" between this one's goals
+    tag = f"N{args.N}-s{args.seed}-{uuid.uuid4().hex[:6]}"
+    if not analytic:
+        _learn(client, "X", f"study-X-{tag}", args)
+    for obj in args.objects:
+        label = _object_fields(obj)[0]  # a spec file's object name
+        if not analytic and any(SETTINGS[s][0] == "target" for s in args.settings):
+            _learn(client, obj, f"study-{label}-{tag}", args)
+        for setting in args.settings:
+            source, update = SETTINGS[setting]
+            model = f"study-X-{tag}" if source == "X" else f"study-{label}-{tag}"
+            models = {"source": "model", "name": model}
+            if analytic:
+                model, models = "analytic", {"source": "analytic", "spec": _spec_data(obj)}
+            _reset(client, obj, START_POSE)
+            ref = ({"kind": "circle", "radius_m": args.radius} if args.reference == "circle"
+                   else {"kind": "square", "side_m": args.side})
+            res = submit_and_wait(client, _goal(ref, models, update, args), args.timeout)
+            row = {"object": label, "setting": setting, "seed": args.seed, "model": model, "online_update": update}
+            if analytic:
+                row["controller"] = "analytic"
+            if isinstance(res, GoalResult):
+                row.update(status=res.status, reason=res.reason, mae_mm=res.mae_mm,
+                           max_error_mm=res.max_error_mm, steps=res.steps, duration_s=round(res.duration_s, 1),
+                           pose_source=res.pose_source, record=res.record)
+            else:
+                row.update(status="rejected", reason=res.reason)
+            runs.append(row)
+            print(json.dumps(row), file=sys.stderr, flush=True)
+    return runs
+
+
 def run(args) -> dict:
     tags = study_tag_map(args.objects, Path(args.runs)) if args.perception else None
     config = StackConfig(lockstep=True, object="X", perception=args.perception, camera=args.perception,
@@ -113,42 +152,10 @@ def run(args) -> dict:
         with Client(cli) as client:
             _wait_pose(client, "X", (0.0, 0.0, 0.0))
             analytic = args.controller == "analytic"
-            # named for this study alone: another study running at the same time with the same store (other
-            # seed, N or service config) replaced "study-X" between this one's goals
-            tag = f"N{args.N}-s{args.seed}-{uuid.uuid4().hex[:6]}"
-            if not analytic:
-                _learn(client, "X", f"study-X-{tag}", args)
-            for obj in args.objects:
-                label = _object_fields(obj)[0]  # a spec file's object name
-                if not analytic and any(SETTINGS[s][0] == "target" for s in args.settings):
-                    _learn(client, obj, f"study-{label}-{tag}", args)
-                for setting in args.settings:
-                    source, update = SETTINGS[setting]
-                    model = f"study-X-{tag}" if source == "X" else f"study-{label}-{tag}"
-                    models = {"source": "model", "name": model}
-                    if analytic:
-                        model, models = "analytic", {"source": "analytic", "spec": _spec_data(obj)}
-                    _reset(client, obj, START_POSE)
-                    ref = ({"kind": "circle", "radius_m": args.radius} if args.reference == "circle"
-                           else {"kind": "square", "side_m": args.side})
-                    res = submit_and_wait(client, _goal(ref, models, update, args), args.timeout)
-                    row = {"object": label, "setting": setting, "model": model, "online_update": update}
-                    if analytic:
-                        row["controller"] = "analytic"
-                    if isinstance(res, GoalResult):
-                        row.update(status=res.status, reason=res.reason, mae_mm=res.mae_mm,
-                                   max_error_mm=res.max_error_mm, steps=res.steps, duration_s=round(res.duration_s, 1),
-                                   pose_source=res.pose_source, record=res.record)
-                    else:
-                        row.update(status="rejected", reason=res.reason)
-                    runs.append(row)
-                    print(json.dumps(row), file=sys.stderr, flush=True)
-    summary = {}
-    for setting in args.settings:
-        rows = [r for r in runs if r["setting"] == setting]
-        done = [r["mae_mm"] for r in rows if r["status"] == "succeeded" and r["mae_mm"] is not None]
-        summary[f"#{setting}"] = {"completed": f"{len(done)}/{len(rows)}",
-                                  "mean_mae_mm": round(statistics.fmean(done), 3) if done else None}
+            for seed in args.seeds:
+                args.seed = seed
+                runs += _run_seed(client, args, analytic)
+    summary = summarise(runs, args.settings)
     shape = {"radius_m": args.radius} if args.reference == "circle" else {"side_m": args.side}
     out = {"study": "sim", "N": args.N, "Q": args.Q, "L": args.L, "reference": args.reference, **shape,
            "anchor": args.anchor,
@@ -156,6 +163,31 @@ def run(args) -> dict:
            "runs": runs, "summary": summary}
     if args.controller != "learned":
         out["controller"] = args.controller
+    return out
+
+
+def _seed_list(text: str) -> list[int]:
+    return [int(v) for v in text.split(",") if v.strip()]
+
+
+def summarise(runs: list[dict], settings: list[int]) -> dict:
+    """Per setting over every object and seed (``#2``), and per object and setting (``B #2``): runs,
+    completed (``"k/n"``), mean MAE over the completed runs, the worst max error of those, mean steps of
+    all. An aborted run counts in ``completed`` and in the steps, never in a mean error."""
+    def cell(rows: list[dict]) -> dict:
+        done = [r for r in rows if r["status"] == "succeeded" and r.get("mae_mm") is not None]
+        steps = [r["steps"] for r in rows if r.get("steps") is not None]
+        return {"runs": len(rows), "completed": f"{len(done)}/{len(rows)}",
+                "mean_mae_mm": round(statistics.fmean(r["mae_mm"] for r in done), 3) if done else None,
+                "worst_max_error_mm": round(max(r["max_error_mm"] for r in done), 3) if done else None,
+                "mean_steps": round(statistics.fmean(steps)) if steps else None}
+
+    out = {f"#{s}": cell([r for r in runs if r["setting"] == s]) for s in settings}
+    for obj in dict.fromkeys(r["object"] for r in runs):
+        for s in settings:
+            rows = [r for r in runs if r["object"] == obj and r["setting"] == s]
+            if rows:
+                out[f"{obj} #{s}"] = cell(rows)
     return out
 
 
@@ -172,7 +204,9 @@ def _parser() -> argparse.ArgumentParser:
     add_alias(p, "--Q", dest="Q", type=int)
     p.add_argument("--horizon", dest="L", type=int, default=20, help="MPC horizon L (default 20)")
     add_alias(p, "--L", dest="L", type=int)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seeds", "--seed", dest="seeds", default=[0], type=_seed_list,
+                   help="seeds, comma separated (default 0): each learns its own model on X and runs every "
+                   "object and setting, in turn, in one stack")
     p.add_argument("--radius-m", dest="radius", type=float, default=0.15, help="circle radius (default 0.15 m)")
     add_alias(p, "--radius", dest="radius", type=float)
     p.add_argument("--reference", choices=["circle", "square"], default="circle",

@@ -8,6 +8,8 @@ tracker option; a goal then sets its own:
   ``controller.mpc.kernel_precision`` is refused by ``load_config``);
 * ``goal.speed_mps`` → ``execution.speed_mps``, ``loop.tick_s`` (1 / ``loop.rate_hz``) →
   ``execution.tick_s``, the endpoint's workspace → ``execution.workspace``;
+* the endpoint's ``speed_limit_mps`` caps ``execution.travel_speed_mps`` (an endpoint with a lower
+  limit, e.g. the Franka bridge's 0.1 m/s default, gets travel at its limit, not refused paths);
 * ``goal.mpc.seed`` seeds the goal's one generator (exploration, MPC samples, GP optimiser).
 
 With the default config this gives exactly the configs the service always used.
@@ -44,10 +46,16 @@ class GoalController:
                        online_update=online_update, rng=rng, cfg=c.tracker)
 
 
-def goal_controller(goal: Goal, config: ServiceConfig, workspace: Workspace | None) -> GoalController:
-    """The controller settings of ``goal`` (see the module doc for what overrides what)."""
+def goal_controller(goal: Goal, config: ServiceConfig, workspace: Workspace | None,
+                    speed_limit_mps: float | None = None) -> GoalController:
+    """The controller settings of ``goal`` (see the module doc for what overrides what);
+    ``speed_limit_mps`` is the endpoint's (None: unknown, no cap)."""
     base, loop = config.controller, config.loop
-    execution = replace(base.execution, speed_mps=goal.speed_mps, tick_s=loop.tick_s, workspace=workspace)
+    travel = base.execution.travel_speed_mps
+    if speed_limit_mps is not None:
+        travel = min(travel, speed_limit_mps)
+    execution = replace(base.execution, speed_mps=goal.speed_mps, tick_s=loop.tick_s, workspace=workspace,
+                        travel_speed_mps=travel)
     mpc = replace(base.mpc, horizon=goal.mpc.horizon, samples=goal.mpc.samples,
                   kernel_precision=loop.rollout_precision)
     return GoalController(ControllerConfig(mpc=mpc, execution=execution, tracker=base.tracker), goal.mpc.seed)

@@ -63,10 +63,13 @@ class GoalRun:
         self.started = time.monotonic()
         self.ticker: Ticker | None = None  # the goal's pacing, for the service status (overruns, lateness)
         self.record = RunRecord(goal.goal_id, run_folder(ctx.config.runs_dir, goal.goal_id))
-        self.controller = goal_controller(goal, ctx.config, ctx.endpoint.workspace)
+        info = ctx.endpoint.info
+        self.controller = goal_controller(goal, ctx.config, ctx.endpoint.workspace,
+                                          None if info is None else info.speed_limit_mps)
         self.required_peers = ("endpoint",) + (("perception",) if ctx.peers.alive.get("perception") else ())
         self.loop = TickLoop(ctx, goal.goal_id, self.record, self.controller.config.mpc.kernel_precision,
-                             stop_reason=self._stop_reason)
+                             stop_reason=self._stop_reason,
+                             travel_speed_mps=self.controller.config.execution.travel_speed_mps)
         every = ctx.config.loop.reoptimise_every if goal.online_update else 0
         self.reoptimiser = Reoptimiser(every, goal.goal_id, ctx.counters)
 

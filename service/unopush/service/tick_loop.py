@@ -40,8 +40,10 @@ T = TypeVar("T")
 
 class TickLoop:
     def __init__(self, ctx: GoalContext, goal_id: str, record: RunRecord, kernel_precision: str,
-                 stop_reason: Callable[[], str | None]):
+                 stop_reason: Callable[[], str | None], travel_speed_mps: float | None = None):
         self.ctx = ctx
+        # the goal's travel speed (capped at the endpoint's limit), for the back-off
+        self.travel_speed_mps = travel_speed_mps or ctx.config.controller.execution.travel_speed_mps
         self.goal_id = goal_id
         self.record = record
         self.kernel_precision = kernel_precision  # what the MPC is configured to run its rollouts in
@@ -188,8 +190,7 @@ class TickLoop:
         """Send the pusher to the dropout's back-off point (again every tick: the endpoint's command timeout)."""
         ctx = self.ctx
         target = clamp_to_workspace(self.dropout.target[None], ctx.endpoint.workspace)
-        await ctx.endpoint.command("path", target.tolist(), ctx.config.controller.execution.travel_speed_mps,
-                                   tick.index)
+        await ctx.endpoint.command("path", target.tolist(), self.travel_speed_mps, tick.index)
 
     async def _tick_state(self, tick: Tick) -> EeState | None:
         """The end-effector state of this tick. In lockstep the sim publishes it just before the
