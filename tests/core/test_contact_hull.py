@@ -153,3 +153,34 @@ def test_the_same_push_again_continues_without_a_hop():
     assert ex.phase == "approach" and np.allclose(ex.line_start, pusher)
     assert math.isclose(ex.contact_s, 0.001, abs_tol=1e-9)  # the face is 1 mm ahead
     assert ex.tick(pose, pusher).speed_mps == ex.cfg.speed_mps
+
+
+def test_an_entry_on_an_untouched_part_is_refused_unless_asked_for():
+    """A box touched all round but near one corner: the outline's corner extension there bounds the
+    box, and a push line into that corner enters it more than gap_m from every contact."""
+    hull = ContactHull(gap_m=0.01, cap_m=0.2)
+    outline = _box_outline(0.1, 0.05)
+    hull.add(outline[np.hypot(outline[:, 0] - 0.1, outline[:, 1] - 0.05) > 0.03])
+    start, direction = np.array([0.2, 0.15]), np.array([-1.0, -1.0]) / math.sqrt(2)
+    assert hull.entry(start, direction) is None
+    p = hull.entry(start, direction, touched_only=False)
+    assert p is not None and np.hypot(*(hull.points - p).T).min() > 0.01
+    # the extension is an outer bound of the (convex) box: the entry lies on it, at the corner
+    assert np.allclose(p, [0.1, 0.05], atol=1e-3)
+
+
+def test_with_untouched_entries_the_hop_ends_before_the_outline_not_on_the_clearance_circle():
+    outline = _box_outline(0.105, 0.055)
+    corner = np.array([0.105, 0.055])
+    touched = outline[np.hypot(*(outline - corner).T) > 0.012]  # a hole wider than gap_m, narrower than a sector
+    u = np.array([math.atan2(0.055, 0.105), 0.0])  # from the corner's side, through the centre
+    goals = {}
+    for on in (False, True):
+        ex = PushExecutor(ExecutionConfig(hull_untouched_entries=on))
+        ex.hull.add(touched)
+        ex.contact_radius_max = float(np.hypot(*touched.T).max())
+        pose, pusher = np.zeros(3), np.array([0.0, -0.06])  # in contact below
+        assert ex.start(u, pose, pusher, u_prev=np.array([-math.pi / 2, 0.0]))
+        goals[on] = np.hypot(*ex.hop_goal)
+    assert math.isclose(goals[False], ex.clear_radius())  # out to the clearance circle, as before
+    assert math.isclose(goals[True], np.hypot(*corner) + ex.cfg.standoff_m, abs_tol=2e-3)

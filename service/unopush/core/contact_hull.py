@@ -272,14 +272,15 @@ class ContactHull:
         n = int(abs(dphi) // (self.bin_rad / 2)) + 2
         return bool(self.covered_at(phi_from + np.linspace(0.0, dphi, n)).all())
 
-    def entry(self, start: np.ndarray, direction: np.ndarray) -> np.ndarray | None:
+    def entry(self, start: np.ndarray, direction: np.ndarray, touched_only: bool = True) -> np.ndarray | None:
         """Where the push line ``start + s direction`` enters the outline (body frame), or None when it
-        misses it or enters it farther than ``gap_m`` from every contact point (an untouched part)."""
+        misses it or (``touched_only``) enters it farther than ``gap_m`` from every contact point (an
+        untouched part: the outline's extension there bounds a convex object, not a concave one)."""
         s = line_entry(self.outline, np.asarray(start, float), np.asarray(direction, float))
         if s is None:
             return None
         p = np.asarray(start, float) + s * np.asarray(direction, float)
-        near = np.hypot(*(self.points - p).T).min() <= self.gap_m
+        near = not touched_only or np.hypot(*(self.points - p).T).min() <= self.gap_m
         return p if near else None
 
     def _inside_by(self, points: np.ndarray) -> np.ndarray:

@@ -96,6 +96,9 @@ class ExecutionConfig:
     # with a hull: try the paper's smoothened start (Alg. 5, slide along the surface in contact) before a
     # hull hop when the change of control allows it (deviation under test; False: hop first)
     smoothed_before_hop: bool = False
+    # a hull hop may also start before an untouched part of the outline (its extension across a gap,
+    # which bounds a convex object), instead of going out to the clearance circle (deviation under test)
+    hull_untouched_entries: bool = False
     # a reposition during which the object moves more than hull_touch_m learns that contact (clearance
     # circle and hull) and routes round it from there
     reposition_learns_touch: bool = True
@@ -220,7 +223,7 @@ class PushExecutor:
         clearance circle (``_line_start``)."""
         c = self.cfg
         d = push_direction(self.u)
-        entry = self.hull.entry(start_point(self.u, c.virtual_radius_m), d)
+        entry = self.hull.entry(start_point(self.u, c.virtual_radius_m), d, touched_only=not c.hull_untouched_entries)
         if entry is None or not self.hull.covered(math.atan2(entry[1], entry[0]), 0.0):
             self.hop_contact_s = None
             return self._line_start()
