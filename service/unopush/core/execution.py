@@ -97,7 +97,8 @@ class ExecutionConfig:
     # hull hop when the change of control allows it (deviation under test; False: hop first)
     smoothed_before_hop: bool = False
     # a hull hop may also start before an untouched part of the outline (its extension across a gap,
-    # which bounds a convex object), instead of going out to the clearance circle (deviation under test)
+    # which bounds a convex object), instead of going out to the clearance circle (measured worse, off:
+    # docs/algorithm.md, "Faster travel, and hops that start before untouched parts")
     hull_untouched_entries: bool = False
     # a reposition during which the object moves more than hull_touch_m learns that contact (clearance
     # circle and hull) and routes round it from there
