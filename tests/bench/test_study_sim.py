@@ -41,3 +41,13 @@ def test_seeds_are_a_list_and_seed_is_its_alias():
     assert _parser().parse_args(["--seeds", "0,1,2"]).seeds == [0, 1, 2]
     assert _parser().parse_args(["--seed", "3"]).seeds == [3]
     assert _parser().parse_args([]).seeds == [0]
+
+
+def test_sim_args_reach_the_sims_command_line():
+    import shlex
+
+    from unopush.bench.study_sim import _parser
+
+    args = _parser().parse_args(["--sim-args", "--speed-limit-mps 0.25"])
+    assert shlex.split(args.sim_args) == ["--speed-limit-mps", "0.25"]
+    assert _parser().parse_args([]).sim_args == ""

@@ -184,3 +184,24 @@ def test_with_untouched_entries_the_hop_ends_before_the_outline_not_on_the_clear
         goals[on] = np.hypot(*ex.hop_goal)
     assert math.isclose(goals[False], ex.clear_radius())  # out to the clearance circle, as before
     assert math.isclose(goals[True], np.hypot(*corner) + ex.cfg.standoff_m, abs_tol=2e-3)
+
+
+def test_a_hop_that_hovers_next_to_its_end_gives_way_to_the_approach():
+    """A perception run hovered 1.05 mm from a hop's end for 200 ticks, pulled back and forth by the
+    route's last points: a hop that stops getting nearer within 3 mm of its end has arrived."""
+    ex = _executor_with_hull()
+    pose = np.array([0.2, -0.1, 0.3])
+    pusher = body_to_table_point(pose, np.array([0.105, 0.0]))
+    assert ex.start(np.array([math.pi / 2, 0.0]), pose, pusher, u_prev=np.array([0.0, 0.0]))
+    step = ex.tick(pose, pusher)
+    for _ in range(40):  # follow the hop until 1.5 mm short of its end
+        end = body_to_table_point(pose, ex.hop_route[-1])
+        if np.hypot(*(end - step.path[-1])) < 0.0015:
+            break
+        pusher = step.path[-1]
+        step = ex.tick(pose, pusher)
+    end = body_to_table_point(pose, ex.hop_route[-1])
+    hover = end + (pusher - end) / np.hypot(*(pusher - end)) * 0.0015  # 1.5 mm off, arrive_tol is 1 mm
+    phases = [ex.tick(pose, hover + (0.0002 * (-1) ** k, 0.0)).phase for k in range(6)]
+    assert phases[:2] == ["hop", "hop"] and "approach" in phases[2:5], phases
+    assert np.allclose(ex.line_start, end)  # the approach starts at the hop's end, as on arrival

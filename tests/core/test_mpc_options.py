@@ -191,3 +191,37 @@ def test_direction_candidates_wait_for_an_offset(models):
     assert np.array_equal(plans["near", 8].costs, plans["near", 0].costs)  # near the path: nothing changes
     assert not np.array_equal(plans["far", 8].costs[-8:], plans["far", 0].costs[-8:])
     assert np.array_equal(plans["far", 8].costs[:-8], plans["far", 0].costs[:-8])
+
+
+def test_directions_when_worse_join_only_when_nothing_beats_standing_still(models):
+    ref = circle(0.15).points
+    pose = ref[3] + np.array([0.0, 0.02, 0.0])
+    with_all = replace(MPCConfig(), direction_candidates=8)
+    when_worse = replace(with_all, directions_when_worse=True)
+
+    def plan(cfg, still=None):
+        planner = SamplingPlanner(ref, cfg)
+        if still is not None:
+            planner.still_cost = lambda *a: still
+        return planner.plan(pose, 0, models, np.random.default_rng(7), None)
+
+    never = plan(replace(with_all, direction_candidates=0))
+    assert np.array_equal(plan(when_worse, still=np.inf).costs, never.costs)  # a plan beats standing still
+    assert np.array_equal(plan(when_worse, still=-np.inf).costs, plan(with_all).costs)  # none does: all sides
+    # with u_prev the candidates never join, as without the option
+    kept = SamplingPlanner(ref, when_worse)
+    kept.still_cost = lambda *a: -np.inf
+    plain = SamplingPlanner(ref, MPCConfig()).plan(pose, 0, models, np.random.default_rng(7), U_PREV)
+    assert np.array_equal(kept.plan(pose, 0, models, np.random.default_rng(7), U_PREV).costs, plain.costs)
+
+
+def test_standing_still_costs_the_offset_over_the_horizon_and_the_whole_shortfall():
+    ref = circle(0.15)
+    cfg = MPCConfig()
+    planner = SamplingPlanner(ref.points, cfg)
+    on_path = ref.points[3]
+    nominal = cfg.horizon * cfg.step_m
+    assert np.isclose(planner.still_cost(on_path, 3), cfg.progress_weight * nominal)
+    off = on_path + np.array([0.0, 0.01, 0.0])
+    d = np.hypot(*(ref.points[3:3 + cfg.window, :2] - off[:2]).T).min()
+    assert np.isclose(planner.still_cost(off, 3), cfg.horizon * d + cfg.progress_weight * nominal)

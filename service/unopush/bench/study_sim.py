@@ -1,8 +1,8 @@
 """`unopush study sim [--json] [--objects A,B,C,D | SPEC.json ...] [--settings 1,2,3,4] [--pushes 10]
 [--samples 50] [--horizon 20] [--perception] [--reference circle|square] [--radius-m 0.15] [--side-m 0.2]
 [--anchor auto|object] [--seeds 0,1,2]
-[--service-config FILE] [--controller learned|analytic]`: the paper's transfer study on the PyBullet
-simulation, end to end.
+[--service-config FILE] [--sim-args "--speed-limit-mps 0.25"] [--controller learned|analytic]`: the paper's
+transfer study on the PyBullet simulation, end to end.
 
 Starts the whole stack (router, lockstep sim, service; the perception sidecar with ``--perception``,
 otherwise the sim's true poses and no rendering, which is much faster), learns a model on X from N
@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import statistics
 import sys
 import time
@@ -145,7 +146,8 @@ def _run_seed(client: Client, args, analytic: bool) -> list[dict]:
 def run(args) -> dict:
     tags = study_tag_map(args.objects, Path(args.runs)) if args.perception else None
     config = StackConfig(lockstep=True, object="X", perception=args.perception, camera=args.perception,
-                         store_dir=args.store, runs_dir=args.runs, service_config=args.service_config, tags_file=tags)
+                         store_dir=args.store, runs_dir=args.runs, service_config=args.service_config, tags_file=tags,
+                         extra_sim_args=shlex.split(args.sim_args))
     runs = []
     with Stack(config, echo=args.verbose) as stack:
         cli = argparse.Namespace(connect=stack.endpoint, prefix=config.prefix)
@@ -220,6 +222,8 @@ def _parser() -> argparse.ArgumentParser:
     add_alias(p, "--timeout", dest="timeout", type=float)
     p.add_argument("--service-config", help="ServiceConfig JSON for the service, e.g. "
                    '{"loop": {"rollout_precision": "float64"}} in a file')
+    p.add_argument("--sim-args", default="", help='more options for `unopush sim`, in one string, e.g. '
+                   '"--speed-limit-mps 0.25" (with a service config whose travel_speed_mps is above 0.1)')
     p.add_argument("--controller", choices=("learned", "analytic"), default="learned",
                    help="learned GP models (default) or the analytic model of each object's spec")
     p.add_argument("--store", default="runs/study-models")

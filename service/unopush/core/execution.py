@@ -49,6 +49,11 @@ from unopush.core.workspace import EXECUTION_MARGIN_M, Workspace
 
 # Alg. 5's smoothening threshold on ||u_prev - u|| (rad); the MPC's switch cost uses the same test
 SMOOTHING_SIGMA_RAD = 0.3
+# a hull hop that stays within HOP_SETTLE_M of its end for HOP_SETTLE_TICKS ticks without getting
+# HOP_PROGRESS_M nearer has arrived (a perception run once hovered 1.05 mm off its end for 200 ticks)
+HOP_SETTLE_M = 0.003
+HOP_SETTLE_TICKS = 3
+HOP_PROGRESS_M = 1e-4
 
 
 @dataclass(frozen=True)
@@ -307,6 +312,7 @@ class PushExecutor:
         route = None if goal is None else self._hop_route(pose, pusher, goal)
         if route is not None:
             self.hop_goal, self.hop_route, self.hop_ticks, self.hop_touches = goal, route, 0, 0
+            self.hop_nearest_m, self.hop_stalled = math.inf, 0
             self.phase, self.smoothed, self.hopped = "hop", True, True
             return True
         if u_prev is not None and self._smoothed_start(pose, pusher, u_prev):
@@ -398,16 +404,29 @@ class PushExecutor:
                 self.phase, self.reposition_ticks, self.smoothed, self.hopped = "reposition", 0, False, False
                 return None
             self.hop_route = route
+            self.hop_nearest_m, self.hop_stalled = math.inf, 0
         route = [body_to_table_point(pose, q) for q in self.hop_route]
         # drop the points reached or passed (the pusher nearer the next point than this one is)
         while len(route) > 1 and (np.hypot(*(route[0] - pusher)) <= c.arrive_tol_m
                                   or np.hypot(*(route[1] - pusher)) <= np.hypot(*(route[1] - route[0]))):
             route.pop(0)
             self.hop_route.pop(0)
-        if np.hypot(*(route[-1] - pusher)) <= c.arrive_tol_m:
+        left = float(np.hypot(*(route[-1] - pusher)))
+        if left <= c.arrive_tol_m or self._hop_settled(left):
             self._begin_line(pose, route[-1], self.hop_contact_s)
             return None
         return ExecStep(_trim(pusher, route, c.travel_speed_mps * c.tick_s + c.lead_m), c.travel_speed_mps, "hop")
+
+    def _hop_settled(self, left_m: float) -> bool:
+        """The pusher hovers just outside ``arrive_tol_m`` of the hop's end without getting nearer (the
+        route's last points, a millimetre behind it, pull it back and forth; pose noise moves the end):
+        within ``HOP_SETTLE_M`` for ``HOP_SETTLE_TICKS`` ticks without a new nearest distance counts as
+        arrived. A hop that closes in gets nearer every tick, so this never fires there."""
+        if left_m < self.hop_nearest_m - HOP_PROGRESS_M:
+            self.hop_nearest_m, self.hop_stalled = left_m, 0
+            return False
+        self.hop_stalled += 1
+        return left_m <= HOP_SETTLE_M and self.hop_stalled >= HOP_SETTLE_TICKS
 
     def _learn_touch(self, pose: np.ndarray, pusher: np.ndarray) -> None:
         """The reposition touched a part of the object beyond its clearance circle (an L-shape's arm):

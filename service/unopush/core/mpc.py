@@ -81,6 +81,9 @@ class MPCConfig:
     (m) from the reference's nearest waypoint (an offset to correct, not the pushes along the path).
     direction_switch_cost: the direction candidates pay ``switch_cost_m`` (each is a reposition to
     another side), so they win only where they save more than a switch.
+    directions_when_worse: the direction candidates join only when no rollout without them is
+    predicted to beat standing still (``SamplingPlanner.still_cost``): the plan is then made again
+    with them.
     See docs/algorithm.md for the measured effect of every deviation.
     """
 
@@ -110,6 +113,7 @@ class MPCConfig:
     direction_candidates: int = 0
     direction_error_m: float = 0.0
     direction_switch_cost: bool = False
+    directions_when_worse: bool = False
     unreachable_cost_m: float = 0.0
     reach_cost_weight: float = 0.0
 

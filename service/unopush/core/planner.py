@@ -68,6 +68,7 @@ class SamplingPlanner:
         self._perturb_std = np.array([cfg.perturb_xy_m, cfg.perturb_xy_m, cfg.perturb_theta_rad])
         self._batches: dict[tuple[type, np.dtype], RolloutBatch] = {}
         self._offset_m = np.inf  # this plan's distance (m) to the reference (direction_error_m)
+        self._directions_allowed = True  # False: this pass leaves the direction candidates out
 
     # -- phases --------------------------------------------------------------------------------
     def search_start(self, pose: np.ndarray, progress_index: int) -> int:
@@ -118,7 +119,7 @@ class SamplingPlanner:
     def direction_slice(self, u_prev: np.ndarray | None, n_data: int = 0) -> slice:
         """The rollouts whose first control is a ``direction_candidates`` push: none with ``u_prev`` or
         while this plan's pose is within ``direction_error_m`` of the reference."""
-        on = u_prev is None and self._offset_m > self.cfg.direction_error_m
+        on = u_prev is None and self._offset_m > self.cfg.direction_error_m and self._directions_allowed
         n = max(min(int(self.cfg.direction_candidates), self.samples - 2 - n_data), 0) if on else 0
         end = self.samples - n_data
         return slice(end - n, end)
@@ -172,12 +173,41 @@ class SamplingPlanner:
         self.draw_perturbations(batch, rng)
         rt = ref.theta
         step = getattr(model, "typical_step_m", None) if cfg.clamp_desired else None
-        batch.start(pose[0], pose[1], rt[j0] + float(wrap_angle(pose[2] - rt[j0])), j0, float(step) if step else None)
+        start = (pose[0], pose[1], rt[j0] + float(wrap_angle(pose[2] - rt[j0])), j0, float(step) if step else None)
+        batch.start(*start)
         up = None if u_prev is None else np.asarray(u_prev, dtype=float)
         self._offset_m = float(np.hypot(*(pose[:2] - ref.points[j0, :2])))
         data = getattr(getattr(model, "dataset", None), "controls", None) if cfg.data_candidates else None
         track = bool(up is not None and cfg.switch_cost_m and cfg.switch_cost_horizon_m > 0
                      and np.hypot(*(pose[:2] - ref.points[j0, :2])) <= cfg.switch_cost_horizon_m)
+        self._directions_allowed = not cfg.directions_when_worse
+        u0, cost = self._evaluate(batch, j0, up, data, track, model, reachable, footprint)
+        if cfg.directions_when_worse and cfg.direction_candidates and up is None and \
+                float(cost.min()) >= self.still_cost(pose, j0):
+            # no rollout beats standing still: Gamma^-1's answers all push the wrong way (a box whose
+            # transferred inverse maps every wish to one face), so try the pushes from every side
+            self._directions_allowed = True
+            batch.start(*start)
+            u0, cost = self._evaluate(batch, j0, up, data, track, model, reachable, footprint)
+        q = int(np.argmin(cost))
+        best = batch.traj[:, :, q].astype(np.float64)
+        best[:, 2] = wrap_angle(best[:, 2])
+        return MPCResult(u0[q].astype(np.float64), float(cost[q]), best, min(j0 + 1, len(ref) - 1), cost)
+
+    def still_cost(self, pose: np.ndarray, j0: int) -> float:
+        """The cost (m) of a rollout that stays at ``pose``: L times its distance to the nearest
+        waypoint of the search window, plus the whole progress shortfall (``cost="progress"``)."""
+        cfg, ref = self.cfg, self.reference
+        window = ref.points[j0:j0 + max(cfg.window, 1), :2]
+        cost = self.horizon * float(np.hypot(*(window - pose[:2]).T).min())
+        if cfg.cost == "progress":
+            cost += cfg.progress_weight * min(self.horizon * cfg.step_m, ref.arc_length[-1] - ref.arc_length[j0])
+        return cost
+
+    def _evaluate(self, batch: RolloutBatch, j0: int, up: np.ndarray | None, data, track: bool, model,
+                  reachable, footprint) -> tuple[np.ndarray, np.ndarray]:
+        """Roll the batch out from its start and score it: first controls ``(Q, 2)`` and costs ``(Q,)``."""
+        cfg = self.cfg
         u0, later_switch = self._roll_out(batch, up, data, track)
         cost = self.score(batch, j0, u0, up, self._risk(model, u0), later_switch)
         directions = self.direction_slice(up, self._data_count(data))
@@ -192,10 +222,7 @@ class SamplingPlanner:
             cost[directions] += cfg.switch_cost_m
         if footprint is not None and cfg.reach_cost_weight:
             cost += cfg.reach_cost_weight * footprint_outside(batch.traj, *footprint)
-        q = int(np.argmin(cost))
-        best = batch.traj[:, :, q].astype(np.float64)
-        best[:, 2] = wrap_angle(best[:, 2])
-        return MPCResult(u0[q].astype(np.float64), float(cost[q]), best, min(j0 + 1, len(ref) - 1), cost)
+        return u0, cost
 
     def _risk(self, model, u0: np.ndarray) -> np.ndarray | None:
         """Gamma's translation std (m) at the first controls, when ``risk_weight`` asks for it and the
