@@ -205,3 +205,30 @@ def test_a_hop_that_hovers_next_to_its_end_gives_way_to_the_approach():
     phases = [ex.tick(pose, hover + (0.0002 * (-1) ** k, 0.0)).phase for k in range(6)]
     assert phases[:2] == ["hop", "hop"] and "approach" in phases[2:5], phases
     assert np.allclose(ex.line_start, end)  # the approach starts at the hop's end, as on arrival
+
+
+def test_a_hop_whose_pusher_stands_still_skips_the_point_behind_it():
+    """A pusher past the route's first point, beside it, went back to it every tick and ended each tick
+    where it began (200 ticks on a random T-shape): once it has stood still for 3 ticks the hop skips
+    that point, if the straight way to the next one is clear of the hull."""
+    ex = _executor_with_hull()
+    pose = np.array([0.2, -0.1, 0.3])
+    pusher = body_to_table_point(pose, np.array([0.105, 0.0]))
+    assert ex.start(np.array([math.pi / 2, 0.0]), pose, pusher, u_prev=np.array([0.0, 0.0]))
+    route = [q.copy() for q in ex.hop_route]
+    assert len(route) > 5
+    out = route[2] / np.hypot(*route[2])  # outward at the third point: clear of the hull, far from the end
+    stuck = body_to_table_point(pose, route[2] + 0.002 * out)
+    lengths = []
+    for _ in range(4):
+        assert ex.tick(pose, stuck).phase == "hop"
+        lengths.append(len(ex.hop_route))
+    assert lengths[:3] == [lengths[0]] * 3 and lengths[3] < lengths[0]  # the 4th tick, after 3 still ones
+    assert np.allclose(ex.hop_route[-1], route[-1])  # the hop still ends where it was planned to
+    # a pusher that moves (every hop tick moves it about 5 mm) never skips
+    ex2 = _executor_with_hull()
+    assert ex2.start(np.array([math.pi / 2, 0.0]), pose, pusher, u_prev=np.array([0.0, 0.0]))
+    n = len(ex2.hop_route)
+    for k in range(4):
+        ex2.tick(pose, stuck + (0.001 * (-1) ** k, 0.0))
+    assert len(ex2.hop_route) == n

@@ -54,6 +54,9 @@ SMOOTHING_SIGMA_RAD = 0.3
 HOP_SETTLE_M = 0.003
 HOP_SETTLE_TICKS = 3
 HOP_PROGRESS_M = 1e-4
+# a hull hop whose pusher moved less than HOP_STILL_M in each of HOP_SETTLE_TICKS ticks skips its first
+# route point (behind the pusher: the paths went back to it)
+HOP_STILL_M = 0.0005
 
 
 @dataclass(frozen=True)
@@ -313,6 +316,7 @@ class PushExecutor:
         if route is not None:
             self.hop_goal, self.hop_route, self.hop_ticks, self.hop_touches = goal, route, 0, 0
             self.hop_nearest_m, self.hop_stalled = math.inf, 0
+            self.hop_last_pusher, self.hop_still = None, 0
             self.phase, self.smoothed, self.hopped = "hop", True, True
             return True
         if u_prev is not None and self._smoothed_start(pose, pusher, u_prev):
@@ -415,7 +419,23 @@ class PushExecutor:
         if left <= c.arrive_tol_m or self._hop_settled(left):
             self._begin_line(pose, route[-1], self.hop_contact_s)
             return None
+        if self._hop_standing(pusher) and len(route) > 1 and self.hull.clear_segment(
+                table_to_body_point(pose, pusher), self.hop_route[1]):
+            # the first point lies behind the pusher, beside the route: each tick's path went back to it
+            # and on, and ended where the tick began (200 ticks on a random T-shape); skip it
+            route.pop(0)
+            self.hop_route.pop(0)
+            self.hop_still = 0
         return ExecStep(_trim(pusher, route, c.travel_speed_mps * c.tick_s + c.lead_m), c.travel_speed_mps, "hop")
+
+    def _hop_standing(self, pusher: np.ndarray) -> bool:
+        """The pusher moved less than ``HOP_STILL_M`` in each of the last ``HOP_SETTLE_TICKS`` hop ticks
+        (a hop moves it about one tick of travel, 5 mm, every tick)."""
+        last = self.hop_last_pusher
+        self.hop_last_pusher = np.asarray(pusher, float).copy()
+        moved = math.inf if last is None else float(np.hypot(*(pusher - last)))
+        self.hop_still = self.hop_still + 1 if moved < HOP_STILL_M else 0
+        return self.hop_still >= HOP_SETTLE_TICKS
 
     def _hop_settled(self, left_m: float) -> bool:
         """The pusher hovers just outside ``arrive_tol_m`` of the hop's end without getting nearer (the
