@@ -315,7 +315,7 @@ class PushExecutor:
         route = None if goal is None else self._hop_route(pose, pusher, goal)
         if route is not None:
             self.hop_goal, self.hop_route, self.hop_ticks, self.hop_touches = goal, route, 0, 0
-            self.hop_nearest_m, self.hop_stalled = math.inf, 0
+            self.hop_nearest_m, self.hop_not_nearer = math.inf, 0
             self.hop_last_pusher, self.hop_still = None, 0
             self.phase, self.smoothed, self.hopped = "hop", True, True
             return True
@@ -408,7 +408,7 @@ class PushExecutor:
                 self.phase, self.reposition_ticks, self.smoothed, self.hopped = "reposition", 0, False, False
                 return None
             self.hop_route = route
-            self.hop_nearest_m, self.hop_stalled = math.inf, 0
+            self.hop_nearest_m, self.hop_not_nearer = math.inf, 0
         route = [body_to_table_point(pose, q) for q in self.hop_route]
         # drop the points reached or passed (the pusher nearer the next point than this one is)
         while len(route) > 1 and (np.hypot(*(route[0] - pusher)) <= c.arrive_tol_m
@@ -443,10 +443,10 @@ class PushExecutor:
         within ``HOP_SETTLE_M`` for ``HOP_SETTLE_TICKS`` ticks without a new nearest distance counts as
         arrived. A hop that closes in gets nearer every tick, so this never fires there."""
         if left_m < self.hop_nearest_m - HOP_PROGRESS_M:
-            self.hop_nearest_m, self.hop_stalled = left_m, 0
+            self.hop_nearest_m, self.hop_not_nearer = left_m, 0
             return False
-        self.hop_stalled += 1
-        return left_m <= HOP_SETTLE_M and self.hop_stalled >= HOP_SETTLE_TICKS
+        self.hop_not_nearer += 1
+        return left_m <= HOP_SETTLE_M and self.hop_not_nearer >= HOP_SETTLE_TICKS
 
     def _learn_touch(self, pose: np.ndarray, pusher: np.ndarray) -> None:
         """The reposition touched a part of the object beyond its clearance circle (an L-shape's arm):

@@ -179,7 +179,7 @@ class SamplingPlanner:
         self._offset_m = float(np.hypot(*(pose[:2] - ref.points[j0, :2])))
         data = getattr(getattr(model, "dataset", None), "controls", None) if cfg.data_candidates else None
         track = bool(up is not None and cfg.switch_cost_m and cfg.switch_cost_horizon_m > 0
-                     and np.hypot(*(pose[:2] - ref.points[j0, :2])) <= cfg.switch_cost_horizon_m)
+                     and self._offset_m <= cfg.switch_cost_horizon_m)
         self._directions_allowed = not cfg.directions_when_worse
         u0, cost = self._evaluate(batch, j0, up, data, track, model, reachable, footprint)
         if cfg.directions_when_worse and cfg.direction_candidates and up is None and \
