@@ -153,6 +153,31 @@ def test_a_reposition_that_moves_the_object_learns_the_contact_and_goes_round_it
         if learn:
             assert math.isclose(ex.contact_radius_max, math.hypot(0.06, 0.062))
             assert math.isclose(ex.clear_radius(), min(ex.cfg.virtual_radius_m, ex.contact_radius_max + 0.03))
+            assert ex.reposition_radius() == ex.clear_radius()  # the grown circle clears it: no wider arc
             assert np.hypot(*(step.path[0] - touched[:2])) > np.hypot(*(pusher - touched[:2]))  # out first
         else:
             assert ex.contact_radius_max == 0.05
+
+
+def test_a_reposition_touch_beyond_the_virtual_circle_widens_the_arc():
+    """A part that reaches past R (a T-shape's corner): the arc at the pusher's own radius dragged it
+    round, so after that touch the route goes out to clearance_m beyond it first, and stays out."""
+    pose = np.zeros(3)
+    ex = PushExecutor(ExecutionConfig(hull_hop=False))
+    ex.contact_radius_max = 0.09  # the clearance circle is R = 0.12 m
+    assert ex.reposition_radius() == ex.clear_radius() == ex.cfg.virtual_radius_m
+    assert not ex.start(np.array([math.pi / 2, 0.0]), pose, np.array([0.125, 0.0]))
+    assert ex.tick(pose, np.array([0.125, 0.0])).phase == "reposition"
+    touched = pose + np.array([0.0, 0.002, 0.0])  # the object moved 2 mm: the pusher, 0.125 m out, touched
+    pusher = np.array([0.125, 0.0])
+    step = ex.tick(touched, pusher)
+    r_touch = math.hypot(0.125, -0.002)
+    assert math.isclose(ex.reposition_radius(), r_touch + ex.cfg.clearance_m)
+    assert ex.clear_radius() == ex.cfg.virtual_radius_m  # line starts stay where they were
+    out = np.hypot(*(step.path[-1] - touched[:2])) - np.hypot(*(pusher - touched[:2]))
+    assert out > 0.8 * ex.cfg.travel_speed_mps * ex.cfg.tick_s  # radially out, not along the 0.125 m arc
+    ex.abandon()
+    assert not ex.start(np.array([-math.pi / 2, 0.0]), touched, pusher)  # the next control: still the wide arc
+    assert math.isclose(ex.reposition_radius(), r_touch + ex.cfg.clearance_m)
+    ex.forget_contacts()
+    assert ex.reposition_radius() == ex.cfg.virtual_radius_m

@@ -184,6 +184,7 @@ class PushExecutor:
         self.phase = "done"
         self.u: np.ndarray | None = None
         self.contact_radius_max = 0.0  # largest pusher-centre distance at motion onset seen (m)
+        self.touch_radius_max = 0.0  # largest pusher-centre distance of a reposition that moved the object (m)
         c = self.cfg
         self.hull = ContactHull(c.hull_bin_rad, c.hull_min_points)  # body-frame pusher positions in contact
         self.hopped = False
@@ -199,7 +200,7 @@ class PushExecutor:
     def forget_contacts(self) -> None:
         """Reposition on the full virtual circle again (the contacts seen may have been wrong, e.g. a
         pusher working beside the object): the next normal execution starts at P = R(cos a, sin a)."""
-        self.contact_radius_max = 0.0
+        self.contact_radius_max = self.touch_radius_max = 0.0
         self.hull = ContactHull(self.cfg.hull_bin_rad, self.cfg.hull_min_points)
 
     def clear_radius(self) -> float:
@@ -453,9 +454,23 @@ class PushExecutor:
         that contact widens the circle and joins the hull, so the route from here goes round it instead
         of dragging the object along (a random L-shape was dragged 0.13 m out of the workspace)."""
         b = table_to_body_point(pose, pusher)
-        self.contact_radius_max = max(self.contact_radius_max, float(np.hypot(*b)))
+        r = float(np.hypot(*b))
+        self.contact_radius_max = max(self.contact_radius_max, r)
+        if r >= self.clear_radius() - self.cfg.arrive_tol_m:
+            # the pusher is on or outside the clearance circle, which cannot grow past R: widen the arc
+            self.touch_radius_max = max(self.touch_radius_max, r)
         self.hull.add(b)
         self.pose_before = pose.copy()
+
+    def reposition_radius(self) -> float:
+        """Radius (m) of a reposition's arc: the clearance circle, or ``clearance_m`` beyond the
+        farthest reposition touch made on or outside it. The clearance circle stops at the virtual
+        circle R; a part that reaches past it (a T-shape's corner, 0.126 m out with the pusher) was
+        dragged round by an arc at the pusher's own radius, 1 degree a tick for 200 ticks, since the
+        body-frame angle never advanced (a random T-shape ended 43 mm off)."""
+        if self.touch_radius_max <= 0.0:
+            return self.clear_radius()
+        return max(self.clear_radius(), self.touch_radius_max + self.cfg.clearance_m)
 
     def _moved_by(self, pose: np.ndarray, translation_m: float, rotation_rad: float) -> bool:
         d = np.hypot(*(pose[:2] - self.pose_before[:2]))
@@ -488,7 +503,7 @@ class PushExecutor:
 
     def _reposition_route(self, pose: np.ndarray, pusher: np.ndarray, goal_body: np.ndarray) -> list[np.ndarray]:
         c = self.cfg
-        R = self.clear_radius()
+        R = self.reposition_radius()
         b = table_to_body_point(pose, pusher)
         phi = math.atan2(b[1], b[0])
         rb = math.hypot(*b)
