@@ -3,6 +3,7 @@ directory), the tag map for the sidecar, the user data folder by default."""
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -47,3 +48,21 @@ def test_defaults_are_the_shipped_tag_map_and_the_user_data_folder(started, tmp_
     assert "--truth-as-pose" not in argvs["sim"]
     assert _option(argvs["service"], "--store") == str(tmp_path / "data" / "unopush" / "models")
     assert _option(argvs["service"], "--runs") == str(tmp_path / "data" / "unopush" / "runs")
+
+
+def test_a_second_interrupt_during_stop_still_kills_every_child():
+    """Ctrl-C (or SIGTERM) while stop waits for the first child: the others are killed, not orphaned."""
+    stack = Stack(StackConfig(), echo=False)
+    stack.children = [supervisor.Child(name, ["sleep", "60"], echo=False) for name in ("router", "sim", "service")]
+    procs = [child.proc for child in stack.children]
+    service = stack.children[-1]
+
+    def interrupted(timeout=None):
+        raise KeyboardInterrupt
+
+    service.proc.wait = interrupted  # the first child stop waits for
+    with pytest.raises(KeyboardInterrupt):
+        stack.stop()
+    for proc in procs:
+        assert subprocess.Popen.wait(proc, 5) is not None  # every one is gone
+    assert stack.children == []

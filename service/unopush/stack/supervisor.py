@@ -189,14 +189,21 @@ class Stack:
         return next(c for c in self.children if c.name == name)
 
     def stop(self, grace_s: float = 10.0) -> None:
-        for child in reversed(self.children):
-            child.terminate()
-            try:
-                child.proc.wait(grace_s)
-            except subprocess.TimeoutExpired:
+        """SIGTERM each child in reverse start order and wait for it (SIGKILL after ``grace_s``). A
+        second signal during the wait (Ctrl-C twice, SIGTERM then SIGINT) ends the graceful part but
+        still SIGKILLs every child's group: a study stopped that way left its router running."""
+        try:
+            for child in reversed(self.children):
+                child.terminate()
+                try:
+                    child.proc.wait(grace_s)
+                except subprocess.TimeoutExpired:
+                    child.kill()
+                    child.proc.wait(5)
+        finally:
+            for child in self.children:
                 child.kill()
-                child.proc.wait(5)
-        self.children.clear()
+            self.children.clear()
 
     def __enter__(self) -> Stack:
         return self.start()
