@@ -287,6 +287,10 @@ class ContactHull:
         """Depth ``(n,)`` (m) of points inside the plain hull (<= 0 on or outside it)."""
         return -_signed_edge_distance(self.vertices, points)
 
+    def depth(self, points: np.ndarray) -> np.ndarray:
+        """Depth ``(n,)`` (m) of points inside the hull of the contacts (<= 0 on or outside it)."""
+        return self._inside_by(points)
+
     def outside_by(self, points: np.ndarray) -> np.ndarray:
         """Lower bound ``(n,)`` of each point's distance outside the outline (m; <= 0 inside): the
         largest signed distance to an edge line."""

@@ -44,6 +44,7 @@ from unopush.core.controls import (
     start_point,
     table_to_body_point,
 )
+from unopush.core.onset_points import OnsetPoints
 from unopush.core.se2 import relative_xyt, wrap_angle
 from unopush.core.workspace import EXECUTION_MARGIN_M, Workspace
 
@@ -57,6 +58,12 @@ HOP_PROGRESS_M = 1e-4
 # a hull hop whose pusher moved less than HOP_STILL_M in each of HOP_SETTLE_TICKS ticks skips its first
 # route point (behind the pusher: the paths went back to it)
 HOP_STILL_M = 0.0005
+# the fast approach also runs on to the first motion onset seen before near the push line (within
+# ONSET_LINE_M of it) when that lies ONSET_DEEPER_M deep in the contact hull: a non-convex object's
+# concave faces sit inside the hull of its contacts (a random T-shape spent 283 of its 600 s
+# approaching them at pushing speed, 18 ticks a push)
+ONSET_LINE_M = 0.003
+ONSET_DEEPER_M = 0.01
 
 
 @dataclass(frozen=True)
@@ -190,6 +197,7 @@ class PushExecutor:
         self.hopped = False
         self._onset_point: np.ndarray | None = None  # the onset tick's pusher position, until the motion holds
         self._onset_undo = 0.0  # contact_radius_max before the onset
+        self.onsets = OnsetPoints()  # body-frame pusher positions at every motion onset that held
         self.onset_flickers = 0  # onsets undone because the pose came back
 
     def abandon(self) -> None:
@@ -202,6 +210,7 @@ class PushExecutor:
         pusher working beside the object): the next normal execution starts at P = R(cos a, sin a)."""
         self.contact_radius_max = self.touch_radius_max = 0.0
         self.hull = ContactHull(self.cfg.hull_bin_rad, self.cfg.hull_min_points)
+        self.onsets = OnsetPoints()
 
     def clear_radius(self) -> float:
         """Radius (m) of the circle the pusher travels on when repositioning: the virtual circle R,
@@ -378,7 +387,8 @@ class PushExecutor:
     def _fast_approach_s(self, pose: np.ndarray) -> float:
         """How far (m) the approach may go at travel speed: to ``standoff_m`` outside the largest contact
         radius seen (no part of the object touched so far lies beyond it), 0 without contacts or with
-        ``fast_approach`` off."""
+        ``fast_approach`` off; or, when the first earlier onset on this line lies ``ONSET_DEEPER_M`` deep
+        in the contact hull (a concave face), to a slow tick and ``standoff_m`` before that onset."""
         c = self.cfg
         r = self.contact_radius_max + c.standoff_m
         if not c.fast_approach or self.contact_radius_max <= 0.0:
@@ -386,9 +396,17 @@ class PushExecutor:
         p = table_to_body_point(pose, self.line_start)
         d = push_direction(self.u)
         b, q = float(p @ d), float(p @ p) - r * r
-        if q <= 0.0 or b * b - q < 0.0:  # already inside that circle, or the line passes outside it
-            return 0.0
-        return max(-b - math.sqrt(b * b - q), 0.0)
+        fast = 0.0 if q <= 0.0 or b * b - q < 0.0 else max(-b - math.sqrt(b * b - q), 0.0)
+        first = self.onsets.first_along(p, d, ONSET_LINE_M) if self.hull.usable() else None
+        if first is None:
+            return fast
+        s_onset, onset = first
+        depth = self.hull.depth(np.stack([p, onset]))
+        if depth[0] > 0.0 or depth[1] < ONSET_DEEPER_M:
+            # the line starts inside the hull (in contact), or its first contact lies on the hull
+            return fast
+        # a concave face: stop a slow tick and the standoff before it (the onset is seen a tick late)
+        return max(fast, s_onset - c.standoff_m - c.speed_mps * c.tick_s)
 
     def _hop_tick(self, pose: np.ndarray, pusher: np.ndarray) -> ExecStep | None:
         """One tick of the hull hop along the route planned at its start (the object stands still):
@@ -492,10 +510,15 @@ class PushExecutor:
         self._onset_point = None
         self.onset_flickers += 1
 
+    def _keep_onset(self) -> None:
+        """The motion seen at the onset held: its pusher position joins the hull and the onsets."""
+        self.hull.add(self._onset_point)
+        self.onsets.add(self._onset_point)
+        self._onset_point = None
+
     def _finish(self, pose, pusher, touched: bool) -> ExecStep:
         if self._onset_point is not None:
-            self.hull.add(self._onset_point)
-            self._onset_point = None
+            self._keep_onset()
         self.phase = "done"
         out = PushOutcome(self.u.copy(), self.pose_before.copy(), pose.copy(),
                           relative_xyt(self.pose_before, pose), touched, self.smoothed, self.hopped)
@@ -589,8 +612,7 @@ class PushExecutor:
             if not self._moved(pose):
                 self._undo_onset()  # the pose came back: a flicker of the pose source, not a touch
             else:
-                self.hull.add(self._onset_point)
-                self._onset_point = None
+                self._keep_onset()
         if self.phase == "push" and self._onset_point is None:  # in contact: the pusher centre lies on the outline
             self.hull.add(table_to_body_point(pose, pusher))
         speed = c.speed_mps
