@@ -182,7 +182,7 @@ class ContactHull:
         self.seen[self._bin(np.arctan2(p[:, 1], p[:, 0]))] = True
         self._invalidate()
         if len(self.points) > self.max_points:
-            self.points = self.points[self._inside_by(self.points) < self.cell_m]
+            self.points = self.points[self.depth(self.points) < self.cell_m]
             self._invalidate()
 
     def _bin(self, phi) -> np.ndarray:
@@ -283,13 +283,9 @@ class ContactHull:
         near = not touched_only or np.hypot(*(self.points - p).T).min() <= self.gap_m
         return p if near else None
 
-    def _inside_by(self, points: np.ndarray) -> np.ndarray:
-        """Depth ``(n,)`` (m) of points inside the plain hull (<= 0 on or outside it)."""
-        return -_signed_edge_distance(self.vertices, points)
-
     def depth(self, points: np.ndarray) -> np.ndarray:
-        """Depth ``(n,)`` (m) of points inside the hull of the contacts (<= 0 on or outside it)."""
-        return self._inside_by(points)
+        """Depth ``(n,)`` (m) of points inside the plain hull of the contacts (<= 0 on or outside it)."""
+        return -_signed_edge_distance(self.vertices, points)
 
     def outside_by(self, points: np.ndarray) -> np.ndarray:
         """Lower bound ``(n,)`` of each point's distance outside the outline (m; <= 0 inside): the

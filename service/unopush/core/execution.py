@@ -191,7 +191,7 @@ class PushExecutor:
         self.phase = "done"
         self.u: np.ndarray | None = None
         self.contact_radius_max = 0.0  # largest pusher-centre distance at motion onset seen (m)
-        self.touch_radius_max = 0.0  # largest pusher-centre distance of a reposition that moved the object (m)
+        self.touch_radius_max = 0.0  # farthest reposition touch on or outside the clearance circle (m)
         c = self.cfg
         self.hull = ContactHull(c.hull_bin_rad, c.hull_min_points)  # body-frame pusher positions in contact
         self.hopped = False
