@@ -181,3 +181,24 @@ def test_a_reposition_touch_beyond_the_virtual_circle_widens_the_arc():
     assert math.isclose(ex.reposition_radius(), r_touch + ex.cfg.clearance_m)
     ex.forget_contacts()
     assert ex.reposition_radius() == ex.cfg.virtual_radius_m
+
+
+def test_a_line_start_inside_the_widened_arc_is_reached():
+    """After a far touch the arc runs outside the line starts: a pusher on the leg in from the arc went
+    radially out again every other tick and the reposition ran out of its ticks (random T-shapes)."""
+    pose = np.zeros(3)
+    ex = PushExecutor(ExecutionConfig(hull_hop=False))
+    ex.contact_radius_max = 0.09  # line starts on the 0.12 m circle
+    ex.touch_radius_max = 0.12  # the arc on 0.15 m
+    assert ex.reposition_radius() - ex.clear_radius() > 4 * ex.cfg.travel_speed_mps * ex.cfg.tick_s
+    pusher = np.array([0.15, 0.0])
+    assert not ex.start(np.array([math.pi / 2, 0.0]), pose, pusher)
+    phases = []
+    for _ in range(60):
+        step = ex.tick(pose, pusher)
+        phases.append(step.phase)
+        if step.phase != "reposition":
+            break
+        pusher = step.path[-1]  # a pusher that follows every path to its end
+    assert phases[-1] == "approach", phases
+    assert np.hypot(*(ex.line_start - np.array([0.0, 0.12]))) < 1e-6

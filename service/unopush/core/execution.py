@@ -64,6 +64,9 @@ HOP_STILL_M = 0.0005
 # approaching them at pushing speed, 18 ticks a push)
 ONSET_LINE_M = 0.003
 ONSET_DEEPER_M = 0.01
+# a reposition pusher this close to the route's last leg (the arc's end in to a line start inside the
+# reposition circle) goes straight on to that start
+FINAL_LEG_TOL_M = 0.002
 
 
 @dataclass(frozen=True)
@@ -530,12 +533,14 @@ class PushExecutor:
         b = table_to_body_point(pose, pusher)
         phi = math.atan2(b[1], b[0])
         rb = math.hypot(*b)
+        goal_phi = math.atan2(goal_body[1], goal_body[0])
+        if self._on_final_leg(b, goal_body, R):
+            return [body_to_table_point(pose, goal_body)]
         pts = []
         if rb < R - c.arrive_tol_m:
             pts.append(np.array([R * math.cos(phi), R * math.sin(phi)]))  # radially out to the circle
         else:
             R = rb  # already outside: keep the current radius
-        goal_phi = math.atan2(goal_body[1], goal_body[0])
         dphi = float(wrap_angle(goal_phi - phi))
         arc = self._arc(pose, phi, dphi, R)
         if c.workspace is not None and abs(dphi) > 1e-9 and not all(_inside(c, q) for q in arc):
@@ -549,6 +554,20 @@ class PushExecutor:
             elif self.contact_radius_max > 0.0:
                 arc = [self._pull_in(pose, q, self.contact_radius_max + 0.01) for q in arc]
         return [body_to_table_point(pose, p) for p in pts] + arc + [body_to_table_point(pose, goal_body)]
+
+    def _on_final_leg(self, b: np.ndarray, goal_body: np.ndarray, R: float) -> bool:
+        """Whether the body-frame pusher ``b`` lies on the route's last leg, from the arc's end on the
+        circle of radius R in to a line start inside it (the circle widened after a far touch, or a start
+        moved in along its line by the workspace edge). Without this test a pusher on that leg went
+        radially out to R again every other tick and never arrived: T-shapes lost 200 ticks a time."""
+        g = np.asarray(goal_body, float)
+        rg = float(np.hypot(*g))
+        if rg >= R - self.cfg.arrive_tol_m:
+            return False
+        end = g * (R / rg) if rg > 0 else g
+        leg = end - g
+        t = float(np.clip(np.dot(b - g, leg) / max(float(leg @ leg), 1e-12), 0.0, 1.0))
+        return float(np.hypot(*(b - (g + t * leg)))) <= FINAL_LEG_TOL_M
 
     def _pull_in(self, pose: np.ndarray, q: np.ndarray, r_min: float) -> np.ndarray:
         """q moved radially toward the object centre until inside the workspace (not below r_min)."""
