@@ -225,10 +225,29 @@ def test_a_hop_whose_pusher_stands_still_skips_the_point_behind_it():
         lengths.append(len(ex.hop_route))
     assert lengths[:3] == [lengths[0]] * 3 and lengths[3] < lengths[0]  # the 4th tick, after 3 still ones
     assert np.allclose(ex.hop_route[-1], route[-1])  # the hop still ends where it was planned to
-    # a pusher that moves (every hop tick moves it about 5 mm) never skips
+    # a pusher that moves on (every hop tick moves it about 5 mm) never skips
     ex2 = _executor_with_hull()
     assert ex2.start(np.array([math.pi / 2, 0.0]), pose, pusher, u_prev=np.array([0.0, 0.0]))
     n = len(ex2.hop_route)
-    for k in range(4):
-        ex2.tick(pose, stuck + (0.001 * (-1) ** k, 0.0))
+    for k in range(5):
+        ex2.tick(pose, stuck + (0.0, 0.005 * k))
     assert len(ex2.hop_route) == n
+
+
+def test_a_hop_whose_pusher_swings_to_and_fro_skips_the_point_behind_it():
+    """Two route points behind the pusher: each tick's path went back to them and on, and the pusher
+    swung 2 mm to and fro for 200 ticks (a random L-shape). Back where it was two ticks before, three
+    ticks running, counts as standing still."""
+    ex = _executor_with_hull()
+    pose = np.array([0.2, -0.1, 0.3])
+    pusher = body_to_table_point(pose, np.array([0.105, 0.0]))
+    assert ex.start(np.array([math.pi / 2, 0.0]), pose, pusher, u_prev=np.array([0.0, 0.0]))
+    route = [q.copy() for q in ex.hop_route]
+    out = route[2] / np.hypot(*route[2])
+    swing = [body_to_table_point(pose, route[2] + d * out) for d in (0.002, 0.004)]
+    lengths = []
+    for k in range(5):
+        assert ex.tick(pose, swing[k % 2]).phase == "hop"
+        lengths.append(len(ex.hop_route))
+    assert lengths[:4] == [lengths[0]] * 4 and lengths[4] < lengths[0], lengths
+    assert np.allclose(ex.hop_route[-1], route[-1])

@@ -173,7 +173,7 @@ def test_a_reposition_touch_beyond_the_virtual_circle_widens_the_arc():
     step = ex.tick(touched, pusher)
     r_touch = math.hypot(0.125, -0.002)
     assert math.isclose(ex.reposition_radius(), r_touch + ex.cfg.clearance_m)
-    assert ex.clear_radius() == ex.cfg.virtual_radius_m  # line starts stay where they were
+    assert ex.clear_radius() == ex.cfg.virtual_radius_m  # the clearance circle stays; line starts move out
     out = np.hypot(*(step.path[-1] - touched[:2])) - np.hypot(*(pusher - touched[:2]))
     assert out > 0.8 * ex.cfg.travel_speed_mps * ex.cfg.tick_s  # radially out, not along the 0.125 m arc
     ex.abandon()
@@ -183,14 +183,14 @@ def test_a_reposition_touch_beyond_the_virtual_circle_widens_the_arc():
     assert ex.reposition_radius() == ex.cfg.virtual_radius_m
 
 
-def test_a_line_start_inside_the_widened_arc_is_reached():
-    """After a far touch the arc runs outside the line starts: a pusher on the leg in from the arc went
-    radially out again every other tick and the reposition ran out of its ticks (random T-shapes)."""
+def test_after_a_far_touch_lines_start_on_the_wider_circle_and_are_reached():
+    """A line start on the clearance circle could lie on the part touched beyond it: the approach to it
+    dragged a random T-shape 20 mm in 200 ticks. After such a touch lines start on the reposition
+    circle, the approach may run that much longer, and a pusher following the paths gets there."""
     pose = np.zeros(3)
     ex = PushExecutor(ExecutionConfig(hull_hop=False))
-    ex.contact_radius_max = 0.09  # line starts on the 0.12 m circle
-    ex.touch_radius_max = 0.12  # the arc on 0.15 m
-    assert ex.reposition_radius() - ex.clear_radius() > 4 * ex.cfg.travel_speed_mps * ex.cfg.tick_s
+    ex.contact_radius_max = 0.09  # the clearance circle is R = 0.12 m
+    ex.touch_radius_max = 0.12  # the reposition circle 0.15 m
     pusher = np.array([0.15, 0.0])
     assert not ex.start(np.array([math.pi / 2, 0.0]), pose, pusher)
     phases = []
@@ -201,4 +201,25 @@ def test_a_line_start_inside_the_widened_arc_is_reached():
             break
         pusher = step.path[-1]  # a pusher that follows every path to its end
     assert phases[-1] == "approach", phases
-    assert np.hypot(*(ex.line_start - np.array([0.0, 0.12]))) < 1e-6
+    assert np.allclose(ex.line_start, [0.0, ex.reposition_radius()])  # the radial line u = (pi/2, 0)
+    assert math.isclose(ex.approach_limit_m, ex.cfg.max_approach_m + ex.reposition_radius() - ex.clear_radius())
+    ex.forget_contacts()
+    ex.contact_radius_max = 0.09
+    assert not ex.start(np.array([math.pi / 2, 0.0]), pose, pusher)
+    assert np.allclose(ex._line_start(), [0.0, ex.cfg.virtual_radius_m])  # without the touch: on R
+
+
+def test_a_reposition_pusher_on_the_last_leg_goes_straight_to_the_line_start():
+    """A line start inside the reposition circle (moved in along its line at the workspace edge): the
+    route's last leg runs in from the arc's end, and a pusher on it goes on, not radially out again
+    every other tick until the reposition ran out of its ticks."""
+    pose = np.zeros(3)
+    ex = PushExecutor(ExecutionConfig(hull_hop=False))
+    assert not ex.start(np.array([math.pi / 2, 0.0]), pose, np.array([0.12, 0.0]))
+    goal = np.array([0.0, 0.09])  # 30 mm inside R = 0.12 m
+    on_leg = np.array([0.001, 0.105])
+    route = ex._reposition_route(pose, on_leg, goal)
+    assert len(route) == 1 and np.allclose(route[0], goal)
+    beside = np.array([0.03, 0.1])  # inside R, off the leg: out to the circle, round, and in
+    route = ex._reposition_route(pose, beside, goal)
+    assert len(route) > 2 and math.isclose(np.hypot(*route[0]), ex.cfg.virtual_radius_m)

@@ -55,8 +55,9 @@ SMOOTHING_SIGMA_RAD = 0.3
 HOP_SETTLE_M = 0.003
 HOP_SETTLE_TICKS = 3
 HOP_PROGRESS_M = 1e-4
-# a hull hop whose pusher moved less than HOP_STILL_M in each of HOP_SETTLE_TICKS ticks skips its first
-# route point (behind the pusher: the paths went back to it)
+# a hull hop whose pusher moved less than HOP_STILL_M (or came back within it of where it was two ticks
+# before) in each of HOP_SETTLE_TICKS ticks skips its first route point (behind the pusher: the paths
+# went back to it)
 HOP_STILL_M = 0.0005
 # the fast approach also runs on to the first motion onset seen before near the push line (within
 # ONSET_LINE_M of it) when that lies ONSET_DEEPER_M deep in the contact hull: a non-convex object's
@@ -223,21 +224,30 @@ class PushExecutor:
             return c.virtual_radius_m
         return min(c.virtual_radius_m, self.contact_radius_max + c.clearance_m)
 
-    def _line_start(self) -> np.ndarray:
-        """Body-frame start of a normal execution: the point of the push line through P at radius
-        ``clear_radius()`` (P itself when that is R)."""
+    def _line_s(self, r: float) -> float:
+        """Where (m along the push line from P, the control's point on the virtual circle) the line first
+        meets the circle of radius ``r``: 0 (P) when that is the virtual circle or the line misses it."""
         R = self.cfg.virtual_radius_m
-        P = start_point(self.u, R)
-        rc = self.clear_radius()
-        if rc >= R:
-            return P
-        d = push_direction(self.u)
-        # |P + s d| = rc, smallest s >= 0: s^2 + 2 s (P.d) + R^2 - rc^2 = 0
-        b = float(P @ d)
-        disc = b * b - (R * R - rc * rc)
-        if disc < 0:
-            return P
-        return P + d * (-b - math.sqrt(disc))
+        if r == R:
+            return 0.0
+        # |P + s d| = r, smallest root: s^2 + 2 s (P.d) + R^2 - r^2 = 0
+        b = float(start_point(self.u, R) @ push_direction(self.u))
+        disc = b * b - (R * R - r * r)
+        return 0.0 if disc < 0 else -b - math.sqrt(disc)
+
+    def _line_start(self) -> np.ndarray:
+        """Body-frame start of a normal execution: the point of the push line through P on the
+        reposition circle (``reposition_radius()``). That is ``clear_radius()`` (P itself when that is
+        R), or after a reposition touch beyond the clearance circle the wider circle: a start on the
+        clearance circle could lie on the part touched there, and the approach to it dragged the object
+        (a random T-shape, 20 mm in 200 ticks)."""
+        R = self.cfg.virtual_radius_m
+        return start_point(self.u, R) + push_direction(self.u) * self._line_s(self.reposition_radius())
+
+    def _line_extra_m(self) -> float:
+        """How much longer (m) the approach from ``_line_start`` is than from the clearance circle's
+        start: the approach's limit ``max_approach_m`` counts from the latter."""
+        return max(self._line_s(self.clear_radius()) - self._line_s(self.reposition_radius()), 0.0)
 
     def _hop_goal(self) -> np.ndarray:
         """Body-frame start of a hull hop's approach: ``standoff_m`` before the push line of ``self.u``
@@ -329,7 +339,7 @@ class PushExecutor:
         if route is not None:
             self.hop_goal, self.hop_route, self.hop_ticks, self.hop_touches = goal, route, 0, 0
             self.hop_nearest_m, self.hop_not_nearer = math.inf, 0
-            self.hop_last_pusher, self.hop_still = None, 0
+            self.hop_last_pusher, self.hop_before_pusher, self.hop_still = None, None, 0
             self.phase, self.smoothed, self.hopped = "hop", True, True
             return True
         if u_prev is not None and self._smoothed_start(pose, pusher, u_prev):
@@ -366,10 +376,13 @@ class PushExecutor:
         self.smoothed = self.hopped = True
         return True
 
-    def _begin_line(self, pose: np.ndarray, line_start: np.ndarray, contact_s: float | None = None) -> None:
+    def _begin_line(self, pose: np.ndarray, line_start: np.ndarray, contact_s: float | None = None,
+                    extra_m: float = 0.0) -> None:
         """Start the approach along the push line from ``line_start`` (table frame); ``contact_s`` (m)
-        where along it the object is expected (a hull hop's standoff), None if unknown."""
+        where along it the object is expected (a hull hop's standoff), None if unknown; ``extra_m`` (m)
+        added to the approach's limit (a start before the clearance circle's, ``_line_extra_m``)."""
         self.line_start = np.asarray(line_start, dtype=float)
+        self.approach_limit_m = self.cfg.max_approach_m + extra_m
         self.line_dir = body_to_table_dir(pose, push_direction(self.u))
         self.pose_before = pose.copy()
         self.last_unmoved_s = 0.0
@@ -439,7 +452,8 @@ class PushExecutor:
             self.hop_route.pop(0)
         left = float(np.hypot(*(route[-1] - pusher)))
         if left <= c.arrive_tol_m or self._hop_settled(left):
-            self._begin_line(pose, route[-1], self.hop_contact_s)
+            extra = self._line_extra_m() if self.hop_contact_s is None else 0.0  # the hop went to _line_start
+            self._begin_line(pose, route[-1], self.hop_contact_s, extra)
             return None
         if self._hop_standing(pusher) and len(route) > 1 and self.hull.clear_segment(
                 table_to_body_point(pose, pusher), self.hop_route[1]):
@@ -451,12 +465,15 @@ class PushExecutor:
         return ExecStep(_trim(pusher, route, c.travel_speed_mps * c.tick_s + c.lead_m), c.travel_speed_mps, "hop")
 
     def _hop_standing(self, pusher: np.ndarray) -> bool:
-        """The pusher moved less than ``HOP_STILL_M`` in each of the last ``HOP_SETTLE_TICKS`` hop ticks
-        (a hop moves it about one tick of travel, 5 mm, every tick)."""
-        last = self.hop_last_pusher
-        self.hop_last_pusher = np.asarray(pusher, float).copy()
+        """In each of the last ``HOP_SETTLE_TICKS`` hop ticks the pusher moved less than ``HOP_STILL_M``,
+        or came back within it of where it was two ticks before (a hop moves it about one tick of
+        travel, 5 mm, every tick). The second: route points behind the pusher made each tick's path go
+        back and on, and the pusher swung 2 mm to and fro for 200 ticks (a random L-shape)."""
+        last, before = self.hop_last_pusher, self.hop_before_pusher
+        self.hop_before_pusher, self.hop_last_pusher = last, np.asarray(pusher, float).copy()
         moved = math.inf if last is None else float(np.hypot(*(pusher - last)))
-        self.hop_still = self.hop_still + 1 if moved < HOP_STILL_M else 0
+        back = math.inf if before is None else float(np.hypot(*(pusher - before)))
+        self.hop_still = self.hop_still + 1 if min(moved, back) < HOP_STILL_M else 0
         return self.hop_still >= HOP_SETTLE_TICKS
 
     def _hop_settled(self, left_m: float) -> bool:
@@ -616,7 +633,7 @@ class PushExecutor:
                 route = [q for q in route[:-1] if _inside(c, q)] + [_clamp(c, route[-1])]
                 path = _trim(pusher, route, c.travel_speed_mps * c.tick_s + c.lead_m)
                 return ExecStep(path, c.travel_speed_mps, "reposition")
-            self._begin_line(pose, P)
+            self._begin_line(pose, P, extra_m=self._line_extra_m())
         s = float(np.dot(pusher - self.line_start, self.line_dir))
         self.line_ticks += 1
         if self.line_ticks > c.max_line_ticks:
@@ -637,9 +654,9 @@ class PushExecutor:
         speed = c.speed_mps
         if self.phase == "approach":
             self.last_unmoved_s = max(s, self.last_unmoved_s)
-            if s >= c.max_approach_m - c.done_tol_m:
+            if s >= self.approach_limit_m - c.done_tol_m:
                 return self._finish(pose, pusher, touched=False)
-            end_s = c.max_approach_m
+            end_s = self.approach_limit_m
             if s < self.fast_s - c.done_tol_m:  # still clear of every contact seen: travel speed
                 end_s, speed = self.fast_s, c.travel_speed_mps
         else:
