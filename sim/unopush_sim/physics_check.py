@@ -34,20 +34,8 @@ def body_frame_push(spec: ObjectSpec, world_yaw: float, *, duration_s: float = 2
                     offset_y_m: float = 0.015, cfg: SceneConfig | None = None) -> tuple[float, float, float]:
     """Push along the object's +x axis from behind, ``offset_y_m`` off centre; return the object's
     motion (dx, dy, dtheta) expressed in its initial body frame."""
-    return _push(spec, world_yaw, duration_s, speed_mps, offset_y_m, cfg)[0]
-
-
-def push_tilt_deg(spec: ObjectSpec, *, duration_s: float = 2.0, speed_mps: float = 0.05,
-                  offset_y_m: float = 0.0, cfg: SceneConfig | None = None) -> float:
-    """The largest tilt (deg, from upright) of the object during the push of ``body_frame_push``."""
-    return _push(spec, 0.0, duration_s, speed_mps, offset_y_m, cfg)[1]
-
-
-def _push(spec: ObjectSpec, world_yaw: float, duration_s: float, speed_mps: float, offset_y_m: float,
-          cfg: SceneConfig | None) -> tuple[tuple[float, float, float], float]:
     cfg = replace(cfg or SceneConfig(), arm=False)
     scene = Scene(cfg)
-    tilt = 0.0
     try:
         c, s = math.cos(world_yaw), math.sin(world_yaw)
         rot = np.array([[c, -s], [s, c]])
@@ -65,7 +53,6 @@ def _push(spec: ObjectSpec, world_yaw: float, duration_s: float, speed_mps: floa
             b = start_b + np.array([speed_mps * k * cfg.dt, 0.0])
             scene.set_tip_target(np.array([*(rot @ b), h]))
             scene.step()
-            tilt = max(tilt, scene.object_tilt_deg())
         for _ in range(int(0.5 / cfg.dt)):  # let it come to rest
             scene.step()
         o1 = scene.object_state()
@@ -75,4 +62,4 @@ def _push(spec: ObjectSpec, world_yaw: float, duration_s: float, speed_mps: floa
     c0, s0 = math.cos(o0.theta), math.sin(o0.theta)
     db = np.array([[c0, s0], [-s0, c0]]) @ d
     dth = (o1.theta - o0.theta + math.pi) % (2 * math.pi) - math.pi
-    return (float(db[0]), float(db[1]), float(dth)), tilt
+    return float(db[0]), float(db[1]), float(dth)

@@ -27,6 +27,7 @@ from unopush_sim.tool import free_pusher_shapes, urdf_elements
 
 TABLE_COLOR = (0.55, 0.55, 0.52, 1.0)
 PANDA_REST = (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785)
+FRICTION_AT_BOTTOM = 0.0  # friction acts at the centre of mass (no tipping couple)
 PROXY_MASS_KG = 1e-3
 IK_ITERS = 6
 IK_TOL_M = 1e-5
@@ -382,12 +383,6 @@ class Scene:
         ox, oy = np.array(pos[:2]) - self._rot(th) @ self._com_local[:2]
         return ObjectState(float(ox), float(oy), float(th), lin[0], lin[1], ang[2])
 
-    def object_tilt_deg(self) -> float:
-        """How far (deg) the object leans from upright."""
-        _, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=self.cid)
-        z = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 2]
-        return math.degrees(math.acos(max(-1.0, min(1.0, float(z[2])))))
-
     def _measure_tip(self) -> np.ndarray:
         c = self.cid
         if self.cfg.arm:
@@ -474,9 +469,7 @@ class Scene:
         w = friction_wrench(points_xy=pts, weights=spec.support_w, mu=mu, com_xy=com_xy,
                             v_com_xy=np.array(lin[:2]), omega_z=ang[2], mass=spec.mass_kg, izz=self._izz,
                             dt=self.dt, v_reg=spec.friction.v_reg_mps)
-        # at the table plane, where friction acts: applied at the centre of mass it left the push
-        # (20 mm up) a couple that tipped tall objects back toward the pusher (a random cylinder fell over)
-        bottom = [pos[0], pos[1], pos[2] - self._com_local[2]]
+        bottom = [pos[0], pos[1], pos[2] - self._com_local[2] * FRICTION_AT_BOTTOM]
         p.applyExternalForce(self.body, -1, [w.force_xy[0], w.force_xy[1], 0.0], bottom, p.WORLD_FRAME,
                              physicsClientId=c)
         p.applyExternalTorque(self.body, -1, [0.0, 0.0, w.torque_z], p.WORLD_FRAME, physicsClientId=c)

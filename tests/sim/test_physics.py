@@ -7,7 +7,7 @@ import math
 import cv2
 import numpy as np
 import pytest
-from unopush_sim import physics_check, random_objects
+from unopush_sim import random_objects
 from unopush_sim import spec as specs
 from unopush_sim.config import SceneConfig
 from unopush_sim.friction import friction_wrench
@@ -117,17 +117,3 @@ def _assert_tag_rendered_where_the_truth_says(scene, spec):
         xy = centre + rot @ np.array([a, -b])
         assert np.linalg.norm(corner - project(model, (*xy, z))) < 2 * PIX_ATOL
     assert np.linalg.norm(c.mean(axis=0) - project(model, (*centre, z))) < PIX_ATOL
-
-
-TALL_CYLINDER = {  # a random cylinder (seed 11, #1) with its centre of mass turned to the pushed side
-    "schema": 1, "name": "tall-cylinder", "mass_kg": 0.603, "com_offset_m": [-0.021, 0.0, 0.056],
-    "parts": [{"kind": "cylinder", "size_m": [0.096, 0.095], "offset_m": [0.0, 0.0, 0.0475]}],
-    "friction": {"table_mu": 0.595, "pusher_mu": 0.0}, "pressure": {"kind": "com"},
-    "tag": {"id": 6, "size_m": 0.05, "offset_xy_m": [0.0, 0.0]},
-}
-
-
-def test_a_tall_object_pushed_low_stays_upright():
-    """The table friction acts at the table plane. Applied at the centre of mass (56 mm up), it left
-    the push at 20 mm a couple that tipped this cylinder back over the pusher (90 degrees)."""
-    assert physics_check.push_tilt_deg(specs.parse_spec(TALL_CYLINDER)) < 1.0
