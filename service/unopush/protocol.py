@@ -544,6 +544,8 @@ class CancelRequest(Message):
 
 class CancelReply(Message):
     cancelled: list[str]
+    # cancelled, but still winding down (stop, retract, release) when the reply was sent: their results follow
+    stopping: list[str] = []
     reason: Text = ""
 
 

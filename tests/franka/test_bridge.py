@@ -45,10 +45,19 @@ def _dist_to_polyline(p, pts) -> float:
     return best
 
 
-def _go_to(client, xy, speed=0.05):
-    rep = client.command("path", [xy], speed=speed)
-    assert rep.accepted, rep.reason
-    return client.wait_state(lambda s: s.command_seq == rep.seq and s.status in ("done", "fault"), MOVE_TIMEOUT_S)
+def _go_to(client, xy, speed=0.05, attempts=3):
+    """Move to ``xy`` as a set-up step; the state once there. A fault on the way (franky-sim starved on a
+    loaded machine trips the tracking-error stop) is cleared by the next command, as in use: tried again."""
+    faults = []
+    for _ in range(attempts):
+        rep = client.command("path", [xy], speed=speed)
+        assert rep.accepted, rep.reason
+        st = client.wait_state(lambda s, seq=rep.seq: s.command_seq == seq and s.status in ("done", "fault"),
+                               MOVE_TIMEOUT_S)
+        if st.status == "done":
+            return st
+        faults.append(st.reason)
+    raise AssertionError(f"never reached {xy}: {faults}")
 
 
 def test_status_describes_the_endpoint(client, mod_keys, robot_host):
@@ -60,8 +69,7 @@ def test_status_describes_the_endpoint(client, mod_keys, robot_host):
 
 
 def test_path_is_followed_at_height_and_speed(client):
-    st = _go_to(client, [0.0, 0.0])
-    assert st.status == "done", st
+    _go_to(client, [0.0, 0.0])
     time.sleep(0.5)  # let the descent settle completely
     pts = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.08]]
     speed = 0.05

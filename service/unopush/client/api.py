@@ -189,12 +189,13 @@ class UnoPushClient:
         return self.run(goal, on_feedback, timeout_s)
 
     def cancel(self, goal_id: str | None = None, timeout_s: float = CANCEL_TIMEOUT_S) -> list[str]:
-        """Cancel one goal (or every active goal); the ids cancelled. GoalNotActive if there was none."""
+        """Cancel one goal (or every active goal); the ids cancelled, those still winding down included
+        (their results follow). GoalNotActive if there was none."""
         raw = self.ask(self.keys.goal_cancel, CancelRequest(goal_id=goal_id).to_bytes(), timeout_s)
         reply = decode(CancelReply, raw)
-        if not reply.cancelled:
+        if not reply.cancelled and not reply.stopping:
             raise GoalNotActive(goal_id)
-        return list(reply.cancelled)
+        return [*reply.cancelled, *reply.stopping]
 
     def cancel_and_wait(self, goal_id: str, timeout_s: float = CANCEL_AND_WAIT_S) -> GoalResult | None:
         """Cancel a goal and wait up to ``timeout_s`` for its result (None if none came).

@@ -51,6 +51,8 @@ from unopush.transport.aio import AsyncZenoh
 
 log = logging.getLogger(__name__)
 MAX_FINISHED_GOALS = 100  # results kept for goal/result queries
+CANCEL_REPLY_WAIT_S = 5.0  # goal/cancel answers once the goals ended, or after this with them as `stopping`
+CANCEL_REPEAT_S = 0.5  # a cancel the goal has not handled yet is repeated this often
 
 
 class ControlService:
@@ -195,13 +197,20 @@ class ControlService:
         if not targets:
             what = "no active goal" if req.goal_id is None else f"goal {req.goal_id!r} is not active"
             return CancelReply(cancelled=[], reason=what).to_bytes()
-        for run in targets:
-            run.cancel()
-        await asyncio.wait([asyncio.ensure_future(r.done.wait()) for r in targets], timeout=5.0)
+        waits = [asyncio.ensure_future(r.done.wait()) for r in targets]
+        deadline = time.monotonic() + CANCEL_REPLY_WAIT_S
+        while (left := deadline - time.monotonic()) > 0:
+            for run in targets:
+                run.cancel()  # again: a swallowed cancel is repeated, a handled one is left alone
+            _, pending = await asyncio.wait(waits, timeout=min(CANCEL_REPEAT_S, left))
+            if not pending:
+                break
+        for w in waits:
+            w.cancel()
         ended = [r.goal.goal_id for r in targets if r.done.is_set()]
-        running = [r.goal.goal_id for r in targets if not r.done.is_set()]
-        reason = f"still stopping after 5 s: {', '.join(running)}" if running else ""
-        return CancelReply(cancelled=ended, reason=clip(reason)).to_bytes()
+        stopping = [r.goal.goal_id for r in targets if not r.done.is_set()]
+        reason = f"still stopping after {CANCEL_REPLY_WAIT_S:.0f} s: {', '.join(stopping)}" if stopping else ""
+        return CancelReply(cancelled=ended, stopping=stopping, reason=clip(reason)).to_bytes()
 
     async def on_result(self, payload: bytes | None) -> bytes:
         req = decode(ResultRequest, payload or b"")

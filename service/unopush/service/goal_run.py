@@ -57,6 +57,7 @@ class GoalRun:
         self.reason = ""
         self.abort_reason: str | None = None
         self.cancel_reason = CANCELED_BY_CLIENT
+        self.winding_down = False  # the phases are over: a cancel now would only cut the wind-down short
         self.result: GoalResult | None = None
         self.done = asyncio.Event()
         self.task: asyncio.Task | None = None
@@ -89,8 +90,10 @@ class GoalRun:
 
     def cancel(self, reason: str = CANCELED_BY_CLIENT) -> None:
         """Cancel the goal's task; ``reason`` becomes the ``canceled`` result's reason (the service's
-        own shutdown says so instead of blaming a client)."""
-        if self.task is not None and not self.task.done():
+        own shutdown says so instead of blaming a client). Calling it again before the goal handled the
+        cancel repeats it (Python 3.11's ``asyncio.wait_for`` can swallow one that meets a result); in the
+        wind-down it does nothing, so it never cuts the retract short."""
+        if self.task is not None and not self.task.done() and not self.winding_down:
             self.cancel_reason = reason
             self.task.cancel()
 
@@ -112,6 +115,7 @@ class GoalRun:
         ``canceled``, and the wind-down never raises, so the service is never left busy."""
         try:
             ticker, outcome = await self._attempt()
+            self.winding_down = True
             await self._wind_down(ticker)
             await self._publish(*outcome)
         except BaseException as exc:  # a cancel during the record write, or a bug: the goal still ends
