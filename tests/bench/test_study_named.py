@@ -3,11 +3,13 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from unopush.bench import study
 from unopush.bench.study_cells import Cell, StackOptions
 from unopush.bench.study_defs import STUDIES
+from unopush.service.record_reader import read_record
 
 
 def test_usage_lists_every_study_and_the_ones_not_built(capsys):
@@ -46,13 +48,15 @@ def test_main_runs_the_quick_cells_of_one_seed_and_prints_the_json_last(monkeypa
         return [cell_row(c, c.object) | {"status": "succeeded", "mae_mm": 5.0} for c in cells]
 
     monkeypatch.setattr(study_named, "run_study", fake_run)
+    config = tmp_path / "service.json"
     assert study.main(["mpc", "--quick", "--seeds", "3,4", "--objects", "B,C", "--out", str(tmp_path), "--json",
-                       "--jobs", "2"]) == 0
+                       "--jobs", "2", "--service-config", str(config)]) == 0
     cells, opts, jobs = seen[0]
     assert [(c.object, c.Q, c.L, c.seed) for c in cells] == [("B", 0, 20, 3), ("B", 50, 5, 3), ("B", 50, 20, 3)]
-    assert jobs == 2 and opts.runs == tmp_path / "runs"
+    assert jobs == 2 and opts.runs == tmp_path / "runs" and opts.service_config == config
     result = json.loads(capsys.readouterr().out.splitlines()[-1])
     assert result["seeds"] == [3] and [g["completed"] for g in result["table"]] == [1, 1, 1]
+    assert result["service_config"] == str(config)
     assert (tmp_path / "mpc.md").is_file()
 
 
@@ -62,7 +66,9 @@ def test_a_tiny_study_runs_through_the_stack_and_writes_its_files(tmp_path):
 
     # N = 10 (the paper's): with N = 3, and since the horizon switch charge with N = 5, A leaves the table
     cell = Cell("A", 2, 10, 10, 5, {"kind": "circle", "radius_m": 0.05})
-    opts = StackOptions(store=tmp_path / "models", runs=tmp_path / "runs", timeout_s=120.0)
+    config = tmp_path / "service.json"  # an option's value reaches every run's controller
+    config.write_text(json.dumps({"controller": {"execution": {"max_reposition_ticks": 201}}}))
+    opts = StackOptions(store=tmp_path / "models", runs=tmp_path / "runs", timeout_s=120.0, service_config=config)
     rows = run_study([cell], opts)
     result = write_outputs(STUDIES["mpc"], rows, {"command": "test", "seeds": [0], "objects": ["A"]}, tmp_path)
     assert rows[0]["status"] == "succeeded" and rows[0]["mae_mm"] is not None, rows[0].get("reason")
@@ -70,3 +76,5 @@ def test_a_tiny_study_runs_through_the_stack_and_writes_its_files(tmp_path):
     for name in ("mpc.json", "mpc.md", "mpc.png"):
         assert (tmp_path / name).stat().st_size > 0
     assert json.loads((tmp_path / "mpc.json").read_text())["rows"][0]["object"] == "A"
+    controller = read_record(Path(rows[0]["record"]) / "run.mcap").metadata["controller"]
+    assert json.loads(controller["config"])["execution"]["max_reposition_ticks"] == 201

@@ -144,5 +144,6 @@ def test_detach_prints_the_id_and_leaves_the_goal_running(stack):
     assert out.returncode == 0 and out.stdout.strip() == "cli-detached", out
     cancel = subprocess.run([str(BIN / "unopush"), "cancel", "cli-detached", *stack.common], capture_output=True,
                             text=True, timeout=60, env=env_without_unopush())
-    assert cancel.returncode == 0, cancel  # it was still running
+    if cancel.returncode != 0:  # it should still be running: say what became of it
+        pytest.fail(f"{cancel}\n{stack.wait_result('cli-detached', 10.0)}\n{stack.process_report()}")
     assert stack.wait_result("cli-detached", 30.0).status == "canceled"

@@ -51,6 +51,7 @@ class StackOptions:
     anchor: str = "auto"
     verbose: bool = False
     tags_file: Path | None = None  # the sidecar's tag map (study_tags.study_tag_map); None: the default map
+    service_config: Path | None = None  # ServiceConfig JSON for every run's service (docs/service.md)
 
 
 def cell_row(cell: Cell, label: str) -> dict:
@@ -120,7 +121,8 @@ def run_cells(cells: list[Cell], opts: StackOptions, on_row: Callable[[dict], No
         return run_scene_cells(cells, opts, on_row)
     rows: list[dict] = []
     config = StackConfig(lockstep=True, object="X", perception=opts.perception, camera=opts.perception,
-                         store_dir=opts.store, runs_dir=opts.runs, tags_file=opts.tags_file)
+                         store_dir=opts.store, runs_dir=opts.runs, tags_file=opts.tags_file,
+                         service_config=opts.service_config)
     try:
         with study_stack(config, echo=opts.verbose) as stack:
             cli = argparse.Namespace(connect=stack.endpoint, prefix=config.prefix)

@@ -143,6 +143,8 @@ def _parser(name: str) -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=1, help="stacks run at once (default 1)")
     p.add_argument("--out", type=Path, default=Path("runs/studies"), help="output folder (default runs/studies)")
     p.add_argument("--timeout-s", dest="timeout", type=float, default=900.0, help="per goal (default 900 s)")
+    p.add_argument("--service-config", type=Path, help="ServiceConfig JSON for every run's service (docs/service.md), "
+                   'e.g. {"controller": {"execution": {"fast_approach_same_line": true}}} to measure an option')
     p.add_argument("--json", action="store_true", help="print the study's JSON as the last stdout line")
     p.add_argument("--log-level", type=str.upper, choices=LOG_LEVELS, default="WARNING",
                    help="INFO or DEBUG echo the children's logs (default WARNING: quiet)")
@@ -164,12 +166,13 @@ def main(name: str, argv: list[str]) -> int:
     cells = [study.place(c) for c in cells]
     tags = study_tag_map([c.object for c in cells], a.out) if a.perception else None
     opts = StackOptions(perception=a.perception, store=a.out / "models", runs=a.out / "runs", timeout_s=a.timeout,
-                        verbose=a.log_level in ("DEBUG", "INFO"), tags_file=tags)
+                        verbose=a.log_level in ("DEBUG", "INFO"), tags_file=tags, service_config=a.service_config)
     print(f"unopush study {name}: {len(cells)} runs on {min(a.jobs, len(cells))} stack(s)", file=sys.stderr)
     started = time.monotonic()
     rows = run_study(cells, opts, a.jobs)
     meta = {"command": " ".join(["unopush study", name, *argv]), "quick": a.quick, "seeds": seeds,
             "objects": objects, "pose_source": "perception" if a.perception else "truth", "jobs": a.jobs,
+            "service_config": None if a.service_config is None else str(a.service_config),
             "wall_s": round(time.monotonic() - started, 1)}
     result = write_outputs(study, rows, meta, a.out)
     for line in study_report.markdown(study, result["table"], rows, meta).splitlines():

@@ -145,7 +145,7 @@ def _stack(opts: StackOptions, scene: tuple[str, ...]):
     """A started stack for the scene, registered for interrupts (``study_stacks``)."""
     return study_stack(StackConfig(lockstep=True, object="X", perception=opts.perception, camera=opts.perception,
                                    store_dir=opts.store, runs_dir=opts.runs, extra_sim_args=list(scene),
-                                   tags_file=opts.tags_file),
+                                   tags_file=opts.tags_file, service_config=opts.service_config),
                        echo=opts.verbose)
 
 

@@ -31,6 +31,14 @@ def start_point(u, radius_m: float = VIRTUAL_RADIUS_M) -> np.ndarray:
     return radius_m * np.stack([np.cos(u[..., 0]), np.sin(u[..., 0])], axis=-1)
 
 
+def circle_entry_s(b, c):
+    """Where a line ``p + s d`` (unit d) first meets a circle about the origin: the smaller root of
+    ``s^2 + 2 b s + c = 0`` with ``b = p . d`` and ``c = |p|^2 - r^2``; NaN where the line misses it.
+    Scalars or arrays; the callers pass ``c`` as they know it (``R^2 - r^2`` for p on the circle R)."""
+    disc = np.asarray(b * b - c)
+    return np.where(disc >= 0.0, -b - np.sqrt(np.maximum(disc, 0.0)), np.nan)
+
+
 def push_direction(u) -> np.ndarray:
     """Body-frame unit push direction -(cos(alpha + beta), sin(alpha + beta))."""
     u = np.asarray(u, dtype=float)

@@ -39,12 +39,13 @@ from unopush.core.controls import (
     VIRTUAL_RADIUS_M,
     body_to_table_dir,
     body_to_table_point,
+    circle_entry_s,
     push_direction,
     smoothed_start,
     start_point,
     table_to_body_point,
 )
-from unopush.core.onset_points import OnsetPoints
+from unopush.core.onset_points import OnsetHit, OnsetPoints
 from unopush.core.se2 import relative_xyt, wrap_angle
 from unopush.core.workspace import EXECUTION_MARGIN_M, Workspace
 
@@ -65,6 +66,8 @@ HOP_STILL_M = 0.0005
 # approaching them at pushing speed, 18 ticks a push)
 ONSET_LINE_M = 0.003
 ONSET_DEEPER_M = 0.01
+# ... or, with fast_approach_same_line, when a push along the same line (directions this close) met it
+ONSET_SAME_LINE_RAD = 0.1
 # a reposition pusher this close to the route's last leg (the arc's end in to a line start inside the
 # reposition circle) goes straight on to that start
 FINAL_LEG_TOL_M = 0.002
@@ -112,6 +115,10 @@ class ExecutionConfig:
     hull_touches: int = 2
     # approach at travel speed until standoff_m outside the largest contact radius seen (deviation)
     fast_approach: bool = True
+    # the fast approach also runs on to a slow tick and standoff_m before the first onset seen on the push
+    # line when a push along the same line (ONSET_SAME_LINE_RAD) met it after a free approach at least as
+    # long as this one's; False: only to onsets ONSET_DEEPER_M inside the hull (a concave face)
+    fast_approach_same_line: bool = False
     # with a hull: try the paper's smoothened start (Alg. 5, slide along the surface in contact) before a
     # hull hop when the change of control allows it (deviation under test; False: hop first)
     smoothed_before_hop: bool = False
@@ -187,6 +194,16 @@ def _enter_workspace(cfg: ExecutionConfig, start: np.ndarray, direction: np.ndar
     return start if entry is None else entry
 
 
+def _met_on_this_line(onset: OnsetHit, d: np.ndarray) -> bool:
+    """Whether an onset ``onset.s`` ahead on a push line of direction ``d`` was met by a push along the
+    same line (directions within ONSET_SAME_LINE_RAD) whose pusher came at least as far without motion:
+    that stretch of the line is known to be free. Pushes from another side (the far side of the
+    object) and shorter approaches (a part before their start may lie on this line) do not count."""
+    if not np.isfinite(onset.free_m):
+        return False
+    return float(onset.direction @ d) >= math.cos(ONSET_SAME_LINE_RAD) and onset.s <= onset.free_m + ONSET_LINE_M
+
+
 class PushExecutor:
     """Runs one control at a time: ``start(...)`` then ``tick(...)`` every loop period."""
 
@@ -230,10 +247,8 @@ class PushExecutor:
         R = self.cfg.virtual_radius_m
         if r == R:
             return 0.0
-        # |P + s d| = r, smallest root: s^2 + 2 s (P.d) + R^2 - r^2 = 0
-        b = float(start_point(self.u, R) @ push_direction(self.u))
-        disc = b * b - (R * R - r * r)
-        return 0.0 if disc < 0 else -b - math.sqrt(disc)
+        s = float(circle_entry_s(float(start_point(self.u, R) @ push_direction(self.u)), R * R - r * r))
+        return 0.0 if math.isnan(s) else s
 
     def _line_start(self) -> np.ndarray:
         """Body-frame start of a normal execution: the point of the push line through P on the
@@ -298,10 +313,8 @@ class PushExecutor:
             s, hit = line_entries(self.hull.outline, P, d)
         else:  # |P + s d| = r_contact, first crossing (P itself when nothing was touched)
             r = self.contact_radius_max if self.contact_radius_max > 0 else R
-            b = (P * d).sum(1)
-            disc = b * b - (R * R - r * r)
-            hit = disc >= 0
-            s = np.where(hit, -b - np.sqrt(np.maximum(disc, 0.0)), 0.0)
+            s = circle_entry_s((P * d).sum(1), R * R - r * r)
+            hit = ~np.isnan(s)
         s = np.where(hit, s, 0.0)
         contact, start = P + d * s[:, None], P + d * np.maximum(s - c.standoff_m, 0.0)[:, None]
         pts = body_to_table_point(np.asarray(pose, float), np.concatenate([contact, start]))
@@ -404,24 +417,28 @@ class PushExecutor:
         """How far (m) the approach may go at travel speed: to ``standoff_m`` outside the largest contact
         radius seen (no part of the object touched so far lies beyond it), 0 without contacts or with
         ``fast_approach`` off; or, when the first earlier onset on this line lies ``ONSET_DEEPER_M`` deep
-        in the contact hull (a concave face), to a slow tick and ``standoff_m`` before that onset."""
+        in the contact hull (a concave face) or, with ``fast_approach_same_line``, was met by a push along
+        this line (``_met_on_this_line``), to a slow tick and ``standoff_m`` before that onset."""
         c = self.cfg
         r = self.contact_radius_max + c.standoff_m
         if not c.fast_approach or self.contact_radius_max <= 0.0:
             return 0.0
         p = table_to_body_point(pose, self.line_start)
         d = push_direction(self.u)
-        b, q = float(p @ d), float(p @ p) - r * r
-        fast = 0.0 if q <= 0.0 or b * b - q < 0.0 else max(-b - math.sqrt(b * b - q), 0.0)
+        q = float(p @ p) - r * r
+        s_in = math.nan if q <= 0.0 else float(circle_entry_s(float(p @ d), q))  # q <= 0: inside the circle
+        fast = 0.0 if math.isnan(s_in) else max(s_in, 0.0)
         first = self.onsets.first_along(p, d, ONSET_LINE_M) if self.hull.usable() else None
         if first is None:
             return fast
-        s_onset, onset = first
+        s_onset, onset = first.s, first.point
         depth = self.hull.depth(np.stack([p, onset]))
-        if depth[0] > 0.0 or depth[1] < ONSET_DEEPER_M:
-            # the line starts inside the hull (in contact), or its first contact lies on the hull
+        if depth[0] > 0.0:
+            return fast  # the line starts inside the hull (in contact)
+        if depth[1] < ONSET_DEEPER_M and not (c.fast_approach_same_line and _met_on_this_line(first, d)):
+            # the onset lies on the hull: a face, or the far side of a line that crosses the object
             return fast
-        # a concave face: stop a slow tick and the standoff before it (the onset is seen a tick late)
+        # stop a slow tick and the standoff before the onset (it is seen a tick late)
         return max(fast, s_onset - c.standoff_m - c.speed_mps * c.tick_s)
 
     def _hop_tick(self, pose: np.ndarray, pusher: np.ndarray) -> ExecStep | None:
@@ -533,7 +550,7 @@ class PushExecutor:
     def _keep_onset(self) -> None:
         """The motion seen at the onset held: its pusher position joins the hull and the onsets."""
         self.hull.add(self._onset_point)
-        self.onsets.add(self._onset_point)
+        self.onsets.add(self._onset_point, push_direction(self.u), self.onset_s)
         self._onset_point = None
 
     def _finish(self, pose, pusher, touched: bool) -> ExecStep:
