@@ -78,17 +78,38 @@ def test_a_line_through_the_object_does_not_run_on_to_its_far_side():
     assert _fast_s(ex, inside, d) == _fast_s(_executor_with_a_t_shape(), inside, d)
 
 
-def test_same_line_runs_on_to_an_onset_on_the_hull_met_by_a_push_along_this_line():
+def _along_the_stem_edge() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A line 4 mm inside the T's hull edge from the bar's right end to the stem's foot, started 30 mm
+    outside the hull, and a point 80 mm along it: 4 mm deep in the hull, 57 mm past the line's entry."""
+    a, b = np.array([0.09, 0.0]), np.array([0.03, -0.1])
+    d = (b - a) / np.linalg.norm(b - a)
+    inward = np.array([d[1], -d[0]])
+    start = a - 0.03 * d + 0.004 * inward
+    return start, d, start + 0.08 * d
+
+
+def test_same_line_runs_on_to_a_concave_face_near_the_hull_edge_met_along_this_line():
+    ex = _executor_with_a_t_shape()
+    start, d, onset = _along_the_stem_edge()
+    before = _fast_s(ex, start, d)
+    ex.onsets.add(onset, d, 0.08)  # met by a push down this line after 0.08 m without motion
+    assert _fast_s(ex, start, d) == before  # off: 4 mm deep is not deep enough for the default rule
+    ex.cfg = replace(ex.cfg, fast_approach_same_line=True)
+    c = ex.cfg
+    assert math.isclose(_fast_s(ex, start, d), 0.08 - c.standoff_m - c.speed_mps * c.tick_s)
+
+
+def test_same_line_leaves_a_face_where_the_line_enters_the_hull_and_onsets_not_met_along_it():
     ex = _executor_with_a_t_shape()
     ex.cfg = replace(ex.cfg, fast_approach_same_line=True)
-    start, d = np.array([0.0, 0.1]), np.array([0.0, -1.0])  # down onto the bar's top, inside the radius circle
-    ex.onsets.add((0.0, 0.04))  # met, but the way it was met is not known
+    start, d = np.array([0.0, 0.1]), np.array([0.0, -1.0])  # down onto the bar's top: a convex face
+    ex.onsets.add((0.0, 0.04), d, 0.06)
     assert _fast_s(ex, start, d) == 0.0
-    ex.onsets.add((0.0, 0.04), d, 0.06)  # met by a push down this line after 0.06 m without motion
-    c = ex.cfg
-    assert math.isclose(_fast_s(ex, start, d), 0.06 - c.standoff_m - c.speed_mps * c.tick_s)
-    ex.cfg = replace(ex.cfg, fast_approach_same_line=False)
-    assert _fast_s(ex, start, d) == 0.0  # off: the face lies on the hull, the approach is as before
+    ex = _executor_with_a_t_shape()
+    ex.cfg = replace(ex.cfg, fast_approach_same_line=True)
+    start, d, onset = _along_the_stem_edge()
+    ex.onsets.add(onset)  # met, but the way it was met is not known
+    assert _fast_s(ex, start, d) == _fast_s(_executor_with_a_t_shape(), start, d)
 
 
 def test_same_line_keeps_the_approach_for_onsets_met_from_another_side_or_after_a_shorter_approach():
@@ -119,3 +140,34 @@ def test_forget_contacts_drops_the_onsets():
     ex.onsets.add((0.07, 0.0))
     ex.forget_contacts()
     assert len(ex.onsets) == 0
+
+
+def _control_along(start: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The control u whose push line is ``start + s d``: P where the line enters the virtual circle."""
+    R = ExecutionConfig().virtual_radius_m
+    b, q = float(start @ d), float(start @ start) - R * R
+    P = start + d * (-b - math.sqrt(b * b - q))
+    alpha = math.atan2(P[1], P[0])
+    return np.array([alpha, math.atan2(-d[1], -d[0]) - alpha])
+
+
+def test_a_pusher_still_in_the_pocket_backs_off_along_the_line_instead_of_hopping_round_the_hull():
+    start, d, onset = _along_the_stem_edge()
+    u = _control_along(start, d)
+    ended = onset + 0.004 * d  # where the last push along this line ended
+    ex = _executor_with_a_t_shape()
+    ex.cfg = replace(ex.cfg, fast_approach_same_line=True)
+    ex.onsets.add(onset, d, 0.08)
+    assert ex.start(u, np.zeros(3), ended) and ex.phase == "hop"
+    c = ex.cfg
+    back = onset - d * (c.standoff_m + c.speed_mps * c.tick_s)
+    assert len(ex.hop_route) == 1
+    np.testing.assert_allclose(ex.hop_route[0], back, atol=1e-9)
+    assert ex.hop_contact_s == c.standoff_m + c.speed_mps * c.tick_s
+    # off the line by more than ONSET_LINE_M, or with the option off: the hop goes out round the hull
+    for cfg, pusher in ((ex.cfg, ended + 0.006 * np.array([-d[1], d[0]])), (ExecutionConfig(), ended)):
+        other = _executor_with_a_t_shape()
+        other.cfg = cfg
+        other.onsets.add(onset, d, 0.08)
+        other.start(u, np.zeros(3), pusher)
+        assert other.phase != "hop" or len(other.hop_route) > 1 or not np.allclose(other.hop_route[0], back)

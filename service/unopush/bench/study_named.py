@@ -1,5 +1,6 @@
 """`unopush study NAME [--quick] [--seeds 0,1,2] [--objects A,B,C,D | SPEC.json | DIR ...] [--perception]
-[--jobs N] [--out DIR] [--json]`: one of the paper's studies on the PyBullet simulation, end to end.
+[--jobs N] [--out DIR] [--service-config FILE] [--json]`: one of the paper's studies on the PyBullet simulation,
+end to end.
 
 Studies (cells in docs/studies.md; every goal as in ``unopush study sim``: lockstep stack, models learned
 on X or on the target from N random pushes, the object reset to the same start pose):

@@ -34,7 +34,7 @@ from functools import cached_property
 
 import numpy as np
 
-from unopush.core.contact_hull import ContactHull, line_entries
+from unopush.core.contact_hull import ContactHull, line_entries, line_entry
 from unopush.core.controls import (
     VIRTUAL_RADIUS_M,
     body_to_table_dir,
@@ -115,9 +115,11 @@ class ExecutionConfig:
     hull_touches: int = 2
     # approach at travel speed until standoff_m outside the largest contact radius seen (deviation)
     fast_approach: bool = True
-    # the fast approach also runs on to a slow tick and standoff_m before the first onset seen on the push
-    # line when a push along the same line (ONSET_SAME_LINE_RAD) met it after a free approach at least as
-    # long as this one's; False: only to onsets ONSET_DEEPER_M inside the hull (a concave face)
+    # a concave face met before along the same push line (ONSET_SAME_LINE_RAD), ONSET_DEEPER_M or more past
+    # the line's entry into the hull: the fast approach runs on to a slow tick and standoff_m before it
+    # when that push's free approach was at least as long as this one's, and a pusher still in the face's
+    # pocket backs off along the line to there instead of hopping out round the hull (_pocket_start);
+    # False: the fast approach runs on only to onsets ONSET_DEEPER_M deep inside the hull
     fast_approach_same_line: bool = False
     # with a hull: try the paper's smoothened start (Alg. 5, slide along the surface in contact) before a
     # hull hop when the change of control allows it (deviation under test; False: hop first)
@@ -194,14 +196,18 @@ def _enter_workspace(cfg: ExecutionConfig, start: np.ndarray, direction: np.ndar
     return start if entry is None else entry
 
 
+def _met_along(onset: OnsetHit, d: np.ndarray) -> bool:
+    """Whether ``onset`` was met by a push in direction ``d`` (within ONSET_SAME_LINE_RAD) whose pusher
+    came along without motion before it (that stretch of its line is known to be free)."""
+    return bool(np.isfinite(onset.free_m)) and float(onset.direction @ d) >= math.cos(ONSET_SAME_LINE_RAD)
+
+
 def _met_on_this_line(onset: OnsetHit, d: np.ndarray) -> bool:
     """Whether an onset ``onset.s`` ahead on a push line of direction ``d`` was met by a push along the
-    same line (directions within ONSET_SAME_LINE_RAD) whose pusher came at least as far without motion:
-    that stretch of the line is known to be free. Pushes from another side (the far side of the
-    object) and shorter approaches (a part before their start may lie on this line) do not count."""
-    if not np.isfinite(onset.free_m):
-        return False
-    return float(onset.direction @ d) >= math.cos(ONSET_SAME_LINE_RAD) and onset.s <= onset.free_m + ONSET_LINE_M
+    same line (``_met_along``) whose pusher came at least as far without motion: this line's whole
+    stretch to it is known to be free. Pushes from another side (the far side of the object) and
+    shorter approaches (a part before their start may lie on this line) do not count."""
+    return _met_along(onset, d) and onset.s <= onset.free_m + ONSET_LINE_M
 
 
 class PushExecutor:
@@ -345,10 +351,17 @@ class PushExecutor:
         self.smoothed = self.hopped = False
         if c.smoothed_before_hop and u_prev is not None and self._smoothed_start(pose, pusher, u_prev):
             return True
-        goal = self._hop_goal() if self._can_hop() else None
-        if goal is not None and self.hop_contact_s is not None and self._continue_from(pose, pusher, goal):
-            return True
-        route = None if goal is None else self._hop_route(pose, pusher, goal)
+        pocket = self._pocket_start(pose, pusher) if c.fast_approach_same_line and self._can_hop() else None
+        if pocket is not None:
+            self.hop_contact_s = c.standoff_m + c.speed_mps * c.tick_s
+            if self._continue_from(pose, pusher, pocket):
+                return True
+            goal, route = pocket, [pocket]  # straight back along the line, within its free stretch
+        else:
+            goal = self._hop_goal() if self._can_hop() else None
+            if goal is not None and self.hop_contact_s is not None and self._continue_from(pose, pusher, goal):
+                return True
+            route = None if goal is None else self._hop_route(pose, pusher, goal)
         if route is not None:
             self.hop_goal, self.hop_route, self.hop_ticks, self.hop_touches = goal, route, 0, 0
             self.hop_nearest_m, self.hop_not_nearer = math.inf, 0
@@ -435,11 +448,44 @@ class PushExecutor:
         depth = self.hull.depth(np.stack([p, onset]))
         if depth[0] > 0.0:
             return fast  # the line starts inside the hull (in contact)
-        if depth[1] < ONSET_DEEPER_M and not (c.fast_approach_same_line and _met_on_this_line(first, d)):
-            # the onset lies on the hull: a face, or the far side of a line that crosses the object
+        if depth[1] < ONSET_DEEPER_M and not (c.fast_approach_same_line and self._concave_on_this_line(first, p, d)):
+            # the onset lies near the hull: a face, or the far side of a line that crosses the object
             return fast
         # stop a slow tick and the standoff before the onset (it is seen a tick late)
         return max(fast, s_onset - c.standoff_m - c.speed_mps * c.tick_s)
+
+    def _concave_on_this_line(self, first: OnsetHit, p: np.ndarray, d: np.ndarray) -> bool:
+        """The onset ahead on the line ``p + s d`` (body frame) was met by a push along this line
+        (``_met_on_this_line``) ``ONSET_DEEPER_M`` or more past the line's entry into the contact hull:
+        a concave face that lies close to the hull's edge, but far along the line inside it."""
+        return _met_on_this_line(first, d) and self._deep_along(first, p, d)
+
+    def _deep_along(self, first: OnsetHit, p: np.ndarray, d: np.ndarray) -> bool:
+        """The onset lies ``ONSET_DEEPER_M`` or more along the line ``p + s d`` past its hull entry."""
+        s_in = line_entry(self.hull.vertices, p, d)
+        return s_in is not None and first.s - s_in >= ONSET_DEEPER_M
+
+    def _pocket_start(self, pose: np.ndarray, pusher: np.ndarray) -> np.ndarray | None:
+        """Body-frame start of a push into a concave face, for a pusher that is still in its pocket:
+        a slow tick and ``standoff_m`` before the first onset on the push line, when a push along this
+        line met it ``ONSET_DEEPER_M`` or more past the line's hull entry and the pusher lies on the
+        line within that push's free stretch or just past the onset (where it ended). The pusher then
+        backs off along the line a few millimetres instead of hopping out of the pocket round the hull
+        and coming back in (60 mm each way on a random T-shape). None otherwise."""
+        c = self.cfg
+        P, d = start_point(self.u, c.virtual_radius_m), push_direction(self.u)
+        first = self.onsets.first_along(P, d, ONSET_LINE_M)
+        if first is None or not _met_along(first, d) or not self._deep_along(first, P, d):
+            return None
+        back_m = c.standoff_m + c.speed_mps * c.tick_s
+        if first.free_m < back_m:
+            return None
+        rel = table_to_body_point(pose, pusher) - P
+        along, lateral = float(rel @ d), abs(float(rel @ np.array([-d[1], d[0]])))
+        past_m = c.push_distance_m + 2 * c.speed_mps * c.tick_s  # a push's length, and the tick it is seen late
+        if lateral > ONSET_LINE_M or not first.s - first.free_m <= along <= first.s + past_m:
+            return None
+        return P + d * (first.s - back_m)
 
     def _hop_tick(self, pose: np.ndarray, pusher: np.ndarray) -> ExecStep | None:
         """One tick of the hull hop along the route planned at its start (the object stands still):
