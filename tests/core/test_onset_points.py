@@ -29,10 +29,10 @@ def test_onset_points_keep_the_latest():
     assert len(pts) == 3
 
 
-def _executor_with_a_t_shape() -> PushExecutor:
+def _executor_with_a_t_shape(**cfg) -> PushExecutor:
     """A T seen from its contacts: the bar's outline (y 0.0..0.04, x -0.09..0.09), the stem's foot
     (x -0.03..0.03 at y = -0.1); the hull spans the concave corners between them."""
-    ex = PushExecutor(ExecutionConfig())
+    ex = PushExecutor(ExecutionConfig(**cfg))
     xs = np.linspace(-0.09, 0.09, 19)
     ex.hull.add(np.column_stack([xs, np.full_like(xs, 0.04)]))
     ex.hull.add(np.array([[-0.09, 0.0], [0.09, 0.0], [-0.03, -0.1], [0.03, -0.1], [-0.03, -0.05], [0.03, -0.05]]))
@@ -89,11 +89,11 @@ def _along_the_stem_edge() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def test_same_line_runs_on_to_a_concave_face_near_the_hull_edge_met_along_this_line():
-    ex = _executor_with_a_t_shape()
+    ex = _executor_with_a_t_shape(fast_approach_same_line=False)
     start, d, onset = _along_the_stem_edge()
     before = _fast_s(ex, start, d)
     ex.onsets.add(onset, d, 0.08)  # met by a push down this line after 0.08 m without motion
-    assert _fast_s(ex, start, d) == before  # off: 4 mm deep is not deep enough for the default rule
+    assert _fast_s(ex, start, d) == before  # off: 4 mm deep is not deep enough for the deep-in-the-hull rule
     ex.cfg = replace(ex.cfg, fast_approach_same_line=True)
     c = ex.cfg
     assert math.isclose(_fast_s(ex, start, d), 0.08 - c.standoff_m - c.speed_mps * c.tick_s)
@@ -165,7 +165,8 @@ def test_a_pusher_still_in_the_pocket_backs_off_along_the_line_instead_of_hoppin
     np.testing.assert_allclose(ex.hop_route[0], back, atol=1e-9)
     assert ex.hop_contact_s == c.standoff_m + c.speed_mps * c.tick_s
     # off the line by more than ONSET_LINE_M, or with the option off: the hop goes out round the hull
-    for cfg, pusher in ((ex.cfg, ended + 0.006 * np.array([-d[1], d[0]])), (ExecutionConfig(), ended)):
+    for cfg, pusher in ((ex.cfg, ended + 0.006 * np.array([-d[1], d[0]])),
+                        (ExecutionConfig(fast_approach_same_line=False), ended)):
         other = _executor_with_a_t_shape()
         other.cfg = cfg
         other.onsets.add(onset, d, 0.08)
