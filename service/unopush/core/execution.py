@@ -119,8 +119,8 @@ class ExecutionConfig:
     # the line's entry into the hull: the fast approach runs on to a slow tick and standoff_m before it
     # when that push's free approach was at least as long as this one's, and a pusher still in the face's
     # pocket backs off along the line to there instead of hopping out round the hull (_pocket_start);
-    # False: the fast approach runs on only to onsets ONSET_DEEPER_M deep inside the hull. Convex objects
-    # never meet the condition (their onsets lie at the hull's entry): their runs keep their digits
+    # False: the fast approach runs on only to onsets ONSET_DEEPER_M deep inside the hull. A convex object
+    # that stays flat never meets the condition (its onsets lie at the hull's entry)
     fast_approach_same_line: bool = True
     # with a hull: try the paper's smoothened start (Alg. 5, slide along the surface in contact) before a
     # hull hop when the change of control allows it (deviation under test; False: hop first)
