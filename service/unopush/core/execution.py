@@ -431,8 +431,9 @@ class PushExecutor:
         """How far (m) the approach may go at travel speed: to ``standoff_m`` outside the largest contact
         radius seen (no part of the object touched so far lies beyond it), 0 without contacts or with
         ``fast_approach`` off; or, when the first earlier onset on this line lies ``ONSET_DEEPER_M`` deep
-        in the contact hull (a concave face) or, with ``fast_approach_same_line``, was met by a push along
-        this line (``_met_on_this_line``), to a slow tick and ``standoff_m`` before that onset."""
+        in the contact hull (a concave face) or, with ``fast_approach_same_line``, was met along this line
+        ``ONSET_DEEPER_M`` or more past its hull entry (``_concave_on_this_line``), to a slow tick and
+        ``standoff_m`` before that onset."""
         c = self.cfg
         r = self.contact_radius_max + c.standoff_m
         if not c.fast_approach or self.contact_radius_max <= 0.0:
