@@ -354,7 +354,7 @@ class PushExecutor:
             return True
         pocket = self._pocket_start(pose, pusher) if c.fast_approach_same_line and self._can_hop() else None
         if pocket is not None:
-            self.hop_contact_s = c.standoff_m + c.speed_mps * c.tick_s
+            self.hop_contact_s = self._pocket_margin_m
             if self._continue_from(pose, pusher, pocket):
                 return True
             goal, route = pocket, [pocket]  # straight back along the line, within its free stretch
@@ -467,6 +467,12 @@ class PushExecutor:
         s_in = line_entry(self.hull.vertices, p, d)
         return s_in is not None and first.s - s_in >= ONSET_DEEPER_M
 
+    @property
+    def _pocket_margin_m(self) -> float:
+        """How far (m) before a concave face's onset a push into its pocket starts: ``standoff_m`` and
+        a slow tick (the onset is seen a tick late)."""
+        return self.cfg.standoff_m + self.cfg.speed_mps * self.cfg.tick_s
+
     def _pocket_start(self, pose: np.ndarray, pusher: np.ndarray) -> np.ndarray | None:
         """Body-frame start of a push into a concave face, for a pusher that is still in its pocket:
         a slow tick and ``standoff_m`` before the first onset on the push line, when a push along this
@@ -479,7 +485,7 @@ class PushExecutor:
         first = self.onsets.first_along(P, d, ONSET_LINE_M)
         if first is None or not _met_along(first, d) or not self._deep_along(first, P, d):
             return None
-        back_m = c.standoff_m + c.speed_mps * c.tick_s
+        back_m = self._pocket_margin_m
         if first.free_m < back_m:
             return None
         rel = table_to_body_point(pose, pusher) - P
