@@ -217,5 +217,12 @@ def test_models_cli_lists_shows_and_refuses_unknown(stack, learned):
     detail = json.loads(shown.stdout.strip().splitlines()[-1])
     assert detail["summary"]["pushes"] == 10 and detail["summary"]["checksum"].startswith("sha256:")
     assert detail["model"]["format"] == "unopush.models/1"
+    check = detail["check"]  # Gamma against Gamma^-1 over 16 wished directions
+    assert check["directions"] == 16 and 0 <= check["wrong"] <= 16
+    assert 0.0 <= check["median_deg"] <= check["max_deg"] <= 180.0 and check["step_m"] > 0
+    human = subprocess.run([str(BIN / "unopush"), "models", "show", learned, *stack.common], capture_output=True,
+                           text=True, timeout=30)
+    assert human.returncode == 0 and "inverse check: Gamma(Gamma^-1(g)) misses" in human.stdout, human.stderr
+    assert "learned from 10 pushes: Gamma(Gamma^-1(g)) misses the wish" in stack.service.output()  # the learn log
     missing = run("rm", "no-such-model")
     assert missing.returncode == 1

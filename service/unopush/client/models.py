@@ -1,11 +1,31 @@
-"""`unopush models list|show NAME|rm NAME`: the service's model store, over Zenoh."""
+"""`unopush models list|show NAME|rm NAME`: the service's model store, over Zenoh. ``show`` adds how far
+the model's Gamma and Gamma^-1 agree (``check``: core/model_check.py)."""
 
 from __future__ import annotations
 
 import json
 
 from unopush.client.common import EXIT_FAILED, EXIT_OK, parser, run_client
-from unopush.protocol import ModelIndex
+from unopush.core.gp import PushModels
+from unopush.core.model_check import inverse_consistency
+from unopush.errors import ModelError
+from unopush.protocol import ModelIndex, ModelReply
+
+
+def _check(reply: ModelReply) -> dict | None:
+    """The stored model's Gamma / Gamma^-1 agreement (core/model_check.py), None if it cannot be read."""
+    try:
+        return inverse_consistency(PushModels.from_dict(reply.model)).to_dict()
+    except ModelError:
+        return None
+
+
+def _check_line(check: dict | None) -> str:
+    if check is None:
+        return "inverse check: the model document could not be read"
+    return (f"inverse check: Gamma(Gamma^-1(g)) misses the wished direction by {check['median_deg']:.0f} deg "
+            f"(median; max {check['max_deg']:.0f}), {check['wrong']}/{check['directions']} directions "
+            "beyond 45 deg")
 
 
 def main(argv: list[str]) -> int:
@@ -25,7 +45,9 @@ def main(argv: list[str]) -> int:
             return EXIT_OK
         if args.action == "show":
             reply = client.model(args.name)
-            out.result(json.dumps(reply.summary.to_dict(), indent=2), reply.to_dict())
+            check = _check(reply)
+            out.result(json.dumps(reply.summary.to_dict(), indent=2) + "\n" + _check_line(check),
+                       {**reply.to_dict(), "check": check})
             return EXIT_OK
         removed = client.remove_model(args.name)
         if not removed.removed:

@@ -9,12 +9,14 @@ grid.
 from __future__ import annotations
 
 import asyncio
+import logging
 import time
 
 import numpy as np
 
 from unopush.core.analytic_model import AnalyticPushModel
 from unopush.core.gp import PushModels
+from unopush.core.model_check import inverse_consistency
 from unopush.errors import ModelError, SpecError
 from unopush.protocol import AnalyticModelSource, Goal, ModelSummary
 from unopush.service.context import GoalContext
@@ -22,6 +24,8 @@ from unopush.service.goal_config import GoalController
 from unopush.service.model_store import ModelStore
 from unopush.service.tick_loop import TickLoop
 from unopush.service.ticker import Ticker
+
+log = logging.getLogger("unopush.service.models")
 
 
 async def load_models(store: ModelStore, name: str) -> tuple[PushModels, str]:
@@ -40,6 +44,12 @@ async def learn_models(goal: Goal, ctx: GoalContext, controller: GoalController,
     await loop.drive(explorer, ticker, phase="exploring")
     dataset = explorer.dataset
     models = await asyncio.to_thread(lambda: PushModels().fit(dataset, optimise=True, rng=rng))
+    check = await asyncio.to_thread(inverse_consistency, models)
+    # a box learned from a few random pushes maps many wished directions to pushes that go elsewhere
+    # (core/model_check.py): say so where the user sees it, the goal goes on
+    log.log(logging.WARNING if check.wrong > check.directions // 4 else logging.INFO,
+            "learned from %d pushes: Gamma(Gamma^-1(g)) misses the wish by %.0f deg (median), %d/%d directions "
+            "beyond 45 deg", len(dataset), check.median_deg, check.wrong, check.directions)
     if not src.save_as:
         return models, None
     pose = ctx.poses.value
