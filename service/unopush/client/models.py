@@ -1,15 +1,34 @@
-"""`unopush models list|show NAME|rm NAME`: the service's model store, over Zenoh. ``show`` adds how far
-the model's Gamma and Gamma^-1 agree (``check``: core/model_check.py)."""
+"""`unopush models list|show NAME|rm NAME [--store DIR]`: the service's model store, over Zenoh, or with
+``--store`` a store folder read directly (list and show; a study's ``--store``, no service needed).
+``show`` adds how far the model's Gamma and Gamma^-1 agree (``check``: core/model_check.py)."""
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
-from unopush.client.common import EXIT_FAILED, EXIT_OK, parser, run_client
+from unopush.client.common import EXIT_FAILED, EXIT_OK, Output, parser, run_client
 from unopush.core.gp import PushModels
 from unopush.core.model_check import inverse_consistency
-from unopush.errors import ModelError
+from unopush.errors import ModelError, UnoPushError
 from unopush.protocol import ModelIndex, ModelReply
+from unopush.service.model_store import ModelStore
+
+
+class _StoreFolder:
+    """A model store folder read directly, answering as the client's ``models()`` and ``model(name)``."""
+
+    def __init__(self, root: Path):
+        if not root.is_dir():
+            raise ModelError(f"no model store folder {str(root)!r}")
+        self.store = ModelStore(root)
+
+    def models(self):
+        return self.store.list()
+
+    def model(self, name: str) -> ModelReply:
+        summary, model = self.store.load(name)
+        return ModelReply(summary=summary, model=model)
 
 
 def _check(reply: ModelReply) -> dict | None:
@@ -32,9 +51,12 @@ def main(argv: list[str]) -> int:
     p = parser("unopush models", __doc__)
     p.add_argument("action", choices=["list", "show", "rm"])
     p.add_argument("name", nargs="?")
+    p.add_argument("--store", type=Path, help="read this model store folder directly (list, show), not the service")
     args = p.parse_args(argv)
     if args.action != "list" and not args.name:
         p.error(f"models {args.action} needs a NAME")
+    if args.store is not None and args.action == "rm":
+        p.error("models rm goes through the service (it owns the store); --store only reads")
 
     def body(client, out) -> int:
         if args.action == "list":
@@ -56,4 +78,10 @@ def main(argv: list[str]) -> int:
         out.result("removed", removed.to_dict())
         return EXIT_OK
 
-    return run_client(args, body)
+    if args.store is None:
+        return run_client(args, body)
+    out = Output(args.json)
+    try:
+        return body(_StoreFolder(args.store), out)
+    except UnoPushError as exc:
+        return out.exception(exc)

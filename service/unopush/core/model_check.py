@@ -6,8 +6,8 @@ rollout is scored. A cylinder moves the way it is pushed, so ten random pushes m
 smoothly. A box moves along the normal of the face it is pushed on, whatever the push direction;
 ten random pushes give each face one to three samples, and a motion between two faces has no push
 that makes it. Measured on the study's models (N = 10): Gamma(Gamma^-1(g)) misses the wished
-direction by a median 5-9 degrees on the cylinder X, 39-110 degrees on the boxes B and D learned
-on themselves (docs/studies.md, "Settings #4 against #2").
+direction by a median 4-10 degrees on the cylinder X, 20-60 degrees on B, C and D learned on
+themselves (docs/studies.md, "Settings #4 against #2").
 """
 
 from __future__ import annotations
