@@ -46,6 +46,8 @@ def learned(stack):
     assert reply["accepted"], reply
     result = stack.wait_result(g["goal_id"], LEARN_TIMEOUT_S)
     assert result.status == "succeeded", result.reason
+    # the service logs the new model's inverse check (read now: later tests restart the service)
+    assert "learned from 10 pushes: Gamma(Gamma^-1(g)) misses the wish" in stack.service.output()
     return "x-test"
 
 
@@ -223,6 +225,5 @@ def test_models_cli_lists_shows_and_refuses_unknown(stack, learned):
     human = subprocess.run([str(BIN / "unopush"), "models", "show", learned, *stack.common], capture_output=True,
                            text=True, timeout=30)
     assert human.returncode == 0 and "inverse check: Gamma(Gamma^-1(g)) misses" in human.stdout, human.stderr
-    assert "learned from 10 pushes: Gamma(Gamma^-1(g)) misses the wish" in stack.service.output()  # the learn log
     missing = run("rm", "no-such-model")
     assert missing.returncode == 1
