@@ -9,7 +9,7 @@ from pathlib import Path
 
 from unopush.client.common import EXIT_FAILED, EXIT_OK, Output, parser, run_client
 from unopush.core.gp import PushModels
-from unopush.core.model_check import inverse_consistency
+from unopush.core.model_check import WRONG_DIRECTION_DEG, inverse_consistency
 from unopush.errors import ModelError, UnoPushError
 from unopush.protocol import ModelIndex, ModelReply
 from unopush.service.model_store import ModelStore
@@ -44,7 +44,7 @@ def _check_line(check: dict | None) -> str:
         return "inverse check: the model document could not be read"
     return (f"inverse check: Gamma(Gamma^-1(g)) misses the wished direction by {check['median_deg']:.0f} deg "
             f"(median; max {check['max_deg']:.0f}), {check['wrong']}/{check['directions']} directions "
-            "beyond 45 deg")
+            f"beyond {WRONG_DIRECTION_DEG:.0f} deg")
 
 
 def main(argv: list[str]) -> int:

@@ -16,7 +16,7 @@ import numpy as np
 
 from unopush.core.analytic_model import AnalyticPushModel
 from unopush.core.gp import PushModels
-from unopush.core.model_check import inverse_consistency
+from unopush.core.model_check import WRONG_DIRECTION_DEG, inverse_consistency
 from unopush.errors import ModelError, SpecError
 from unopush.protocol import AnalyticModelSource, Goal, ModelSummary
 from unopush.service.context import GoalContext
@@ -49,7 +49,7 @@ async def learn_models(goal: Goal, ctx: GoalContext, controller: GoalController,
     # (core/model_check.py): say so where the user sees it, the goal goes on
     log.log(logging.WARNING if check.wrong > check.directions // 4 else logging.INFO,
             "learned from %d pushes: Gamma(Gamma^-1(g)) misses the wish by %.0f deg (median), %d/%d directions "
-            "beyond 45 deg", len(dataset), check.median_deg, check.wrong, check.directions)
+            "beyond %.0f deg", len(dataset), check.median_deg, check.wrong, check.directions, WRONG_DIRECTION_DEG)
     if not src.save_as:
         return models, None
     pose = ctx.poses.value
