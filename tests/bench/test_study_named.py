@@ -60,6 +60,44 @@ def test_main_runs_the_quick_cells_of_one_seed_and_prints_the_json_last(monkeypa
     assert (tmp_path / "mpc.md").is_file()
 
 
+def test_only_keeps_the_cells_whose_columns_take_the_given_values(monkeypatch, tmp_path, capsys):
+    from unopush.bench import study_named
+    from unopush.bench.study_cells import cell_row
+
+    seen = []
+
+    def fake_run(cells, opts, jobs):
+        seen.append(cells)
+        return [cell_row(c, c.object) | {"status": "succeeded", "mae_mm": 1.0} for c in cells]
+
+    monkeypatch.setattr(study_named, "run_study", fake_run)
+    assert study.main(["settings", "--seeds", "0,1", "--objects", "A,B", "--only", "setting=1,2", "N=5,50",
+                       "--out", str(tmp_path), "--json"]) == 0
+    cells = seen[0]
+    assert len(cells) == 2 * 2 * 2 * 2  # seeds x N x objects x settings
+    assert {c.setting for c in cells} == {1, 2} and {c.N for c in cells} == {5, 50}
+    result = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert {(g["setting"], g["N"]) for g in result["table"]} == {(1, 5), (2, 5), (1, 50), (2, 50)}
+    assert "--only setting=1,2 N=5,50" in result["command"]
+
+
+@pytest.mark.parametrize("only, message", [
+    (["shape=1"], "KEY one of setting, N, Q, L"),
+    (["setting"], "KEY one of setting, N, Q, L"),
+    (["N=ten"], "values are integers"),
+    (["N="], "names no value"),
+    (["setting=7"], "leaves no cell"),
+])
+def test_a_bad_only_is_a_usage_error_that_runs_nothing(monkeypatch, tmp_path, capsys, only, message):
+    from unopush.bench import study_named
+
+    monkeypatch.setattr(study_named, "run_study", lambda *a: pytest.fail("ran a study"))
+    with pytest.raises(SystemExit) as stop:
+        study.main(["settings", "--out", str(tmp_path), "--only", *only])
+    assert stop.value.code == 2 and message in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
 @pytest.mark.integration
 def test_a_tiny_study_runs_through_the_stack_and_writes_its_files(tmp_path):
     from unopush.bench.study_named import run_study, write_outputs

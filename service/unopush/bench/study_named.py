@@ -1,6 +1,6 @@
-"""`unopush study NAME [--quick] [--seeds 0,1,2] [--objects A,B,C,D | SPEC.json | DIR ...] [--perception]
-[--jobs N] [--out DIR] [--service-config FILE] [--json]`: one of the paper's studies on the PyBullet simulation,
-end to end.
+"""`unopush study NAME [--quick] [--seeds 0,1,2] [--objects A,B,C,D | SPEC.json | DIR ...] [--only KEY=V1,V2 ...]
+[--perception] [--jobs N] [--out DIR] [--service-config FILE] [--json]`: one of the paper's studies on the PyBullet
+simulation, end to end.
 
 Studies (cells in docs/studies.md; every goal as in ``unopush study sim``: lockstep stack, models learned
 on X or on the target from N random pushes, the object reset to the same start pose):
@@ -16,7 +16,8 @@ Progress (runs done / total, ETA) goes to stderr. ``--out DIR`` (default runs/st
 ``NAME.json`` (rows and table), ``NAME.md`` (our table beside the paper's numbers) and ``NAME.png``
 (``letters`` also ``NAME-paths.png``, the runs' reference vs actual); every run's record stays under
 ``DIR/runs``. Every table line carries ``runs`` and ``completed``: the mean MAE is over completed runs
-and a run that failed or aborted is listed, never dropped silently. ``--jobs N`` runs N stacks at once
+and a run that failed or aborted is listed, never dropped silently. ``--only setting=1,2 N=5,50`` keeps the
+cells whose columns take those values (of the full or the quick list). ``--jobs N`` runs N stacks at once
 (each on its own free router port, its own model store), the cells split by learned model; lockstep
 keeps every run deterministic. With ``--json`` the JSON is the last stdout line.
 """
@@ -131,6 +132,31 @@ def _objects(items: list[str]) -> list[str]:
     return found
 
 
+CELL_FILTER_KEYS = ("setting", "N", "Q", "L")
+
+
+def parse_only(items: list[str]) -> dict[str, set[int]]:
+    """``--only KEY=V1,V2 ...`` as ``{KEY: {V1, V2}}``; KEY one of ``CELL_FILTER_KEYS``, the values integers.
+    Raises ValueError with the offending item."""
+    only: dict[str, set[int]] = {}
+    for item in items:
+        key, sep, values = item.partition("=")
+        if not sep or key not in CELL_FILTER_KEYS:
+            raise ValueError(f"--only takes KEY=V1,V2 with KEY one of {', '.join(CELL_FILTER_KEYS)}: {item!r}")
+        try:
+            only.setdefault(key, set()).update(int(v) for v in values.split(",") if v)
+        except ValueError:
+            raise ValueError(f"--only values are integers: {item!r}") from None
+        if not only[key]:
+            raise ValueError(f"--only names no value: {item!r}")
+    return only
+
+
+def only_cells(cells: list[Cell], only: dict[str, set[int]]) -> list[Cell]:
+    """The cells whose every ``only`` column is one of its values, in their order."""
+    return [c for c in cells if all(getattr(c, key) in values for key, values in only.items())]
+
+
 def _parser(name: str) -> argparse.ArgumentParser:
     from unopush.client.options import LOG_LEVELS, Parser
 
@@ -140,6 +166,9 @@ def _parser(name: str) -> argparse.ArgumentParser:
                    help="comma list (default 0,1,2)")
     p.add_argument("--objects", nargs="+", help="built-in names, spec files or folders of them (default A,B,C,D; "
                    "generalise needs them)")
+    p.add_argument("--only", nargs="+", default=[], metavar="KEY=V1,V2",
+                   help="keep the cells whose KEY (setting, N, Q or L) is one of the values, e.g. "
+                   "--only setting=1,2 N=5,50 (the paper's value is still printed beside each line)")
     p.add_argument("--perception", action="store_true", help="poses from the C++ sidecar on rendered frames")
     p.add_argument("--jobs", type=int, default=1, help="stacks run at once (default 1)")
     p.add_argument("--out", type=Path, default=Path("runs/studies"), help="output folder (default runs/studies)")
@@ -164,7 +193,13 @@ def main(name: str, argv: list[str]) -> int:
     seeds = a.seeds[:1] if a.quick else a.seeds
     cells = study.quick(objects) if a.quick else study.cells(objects, seeds)
     cells = [replace(c, seed=seeds[0]) for c in cells] if a.quick else cells
-    cells = [study.place(c) for c in cells]
+    try:
+        only = parse_only(a.only)
+    except ValueError as e:
+        p.error(str(e))
+    cells = [study.place(c) for c in only_cells(cells, only)]
+    if not cells:
+        p.error("--only leaves no cell of this study")
     tags = study_tag_map([c.object for c in cells], a.out) if a.perception else None
     opts = StackOptions(perception=a.perception, store=a.out / "models", runs=a.out / "runs", timeout_s=a.timeout,
                         verbose=a.log_level in ("DEBUG", "INFO"), tags_file=tags, service_config=a.service_config)
