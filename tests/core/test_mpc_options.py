@@ -225,3 +225,26 @@ def test_standing_still_costs_the_offset_over_the_horizon_and_the_whole_shortfal
     off = on_path + np.array([0.0, 0.01, 0.0])
     d = np.hypot(*(ref.points[3:3 + cfg.window, :2] - off[:2]).T).min()
     assert np.isclose(planner.still_cost(off, 3), cfg.horizon * d + cfg.progress_weight * nominal)
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_forward_candidates_on_the_kernel_path_are_the_grid_controls_nearest_the_wish(models, precision,
+                                                                                     monkeypatch):
+    from unopush.core import planner as planner_module
+    from unopush.core.forward_candidates import control_grid, motion_distance
+
+    wishes = []
+    orig = planner_module.nearest_forward_controls
+    monkeypatch.setattr(planner_module, "nearest_forward_controls",
+                        lambda model, wish, n, grid: wishes.append(wish) or orig(model, wish, n, grid))
+    cfg = replace(MPCConfig(), kernel_precision=precision, forward_candidates=4)
+    U0 = _first_controls(models, cfg)
+    plain = _first_controls(models, replace(cfg, forward_candidates=0))
+    assert np.array_equal(U0[:-4], plain[:-4])  # the other rollouts keep their draws
+    assert len(wishes) == 1 and np.hypot(*wishes[0][:2]) > 1e-4  # rollout 0's desired motion (m)
+    grid = control_grid()
+    d_grid = np.sort(motion_distance(models.forward(grid), wishes[0]))
+    assert np.allclose(motion_distance(models.forward(U0[-4:]), wishes[0]), d_grid[:4], atol=1e-6)
+    # Gamma^-1's own answer to that wish (rollout 0) is predicted no nearer than the best grid control,
+    # up to the grid's 5-degree spacing
+    assert motion_distance(models.forward(plain[:1]), wishes[0])[0] >= d_grid[0] - 1.0

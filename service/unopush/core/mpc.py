@@ -77,6 +77,11 @@ class MPCConfig:
     desired motion maps back to that face, so all rollouts keep an offset of the path alike
     (docs/algorithm.md, "A box that keeps its offset"); these candidates let Gamma judge pushes from
     other faces. A candidate whose push ``plan``'s ``reachable`` refuses is never chosen. 0 disables.
+    forward_candidates: this many rollouts (before the direction and data candidates; rollouts 0 and 1
+    stay) start with the controls of a fixed grid (alpha every 5 degrees, beta -0.2, 0, 0.2 rad) whose
+    Gamma prediction lies nearest the unperturbed rollout's desired first motion
+    (``unopush.core.forward_candidates``): candidates that agree with Gamma where Gamma^-1 does not
+    (few pushes, boxes; ``core.model_check``). 0 disables.
     direction_error_m: the direction candidates join only while the object is farther than this
     (m) from the reference's nearest waypoint (an offset to correct, not the pushes along the path).
     direction_switch_cost: the direction candidates pay ``switch_cost_m`` (each is a reposition to
@@ -111,6 +116,7 @@ class MPCConfig:
     risk_weight: float = 0.0
     data_candidates: int = 0
     direction_candidates: int = 0
+    forward_candidates: int = 0
     direction_error_m: float = 0.0
     direction_switch_cost: bool = False
     directions_when_worse: bool = False

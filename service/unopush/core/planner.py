@@ -18,6 +18,7 @@ import numpy as np
 
 from unopush.core.controls import control_distance
 from unopush.core.execution import SMOOTHING_SIGMA_RAD
+from unopush.core.forward_candidates import control_grid, nearest_forward_controls
 from unopush.core.greedy import greedy_control
 from unopush.core.mpc import MPCConfig, MPCResult
 from unopush.core.mpc_reference import PreparedReference
@@ -69,6 +70,7 @@ class SamplingPlanner:
         self._batches: dict[tuple[type, np.dtype], RolloutBatch] = {}
         self._offset_m = np.inf  # this plan's distance (m) to the reference (direction_error_m)
         self._directions_allowed = True  # False: this pass leaves the direction candidates out
+        self._forward_grid = control_grid() if cfg.forward_candidates else None
 
     # -- phases --------------------------------------------------------------------------------
     def search_start(self, pose: np.ndarray, progress_index: int) -> int:
@@ -123,6 +125,20 @@ class SamplingPlanner:
         n = max(min(int(self.cfg.direction_candidates), self.samples - 2 - n_data), 0) if on else 0
         end = self.samples - n_data
         return slice(end - n, end)
+
+    def forward_slice(self, u_prev: np.ndarray | None, n_data: int = 0) -> slice:
+        """The rollouts whose first control is a ``forward_candidates`` control: just before the
+        direction candidates (rollouts 0 and 1 stay)."""
+        directions = self.direction_slice(u_prev, n_data)
+        n = max(min(int(self.cfg.forward_candidates), directions.start - 2), 0)
+        return slice(directions.start - n, directions.start)
+
+    def set_forward_candidates(self, U: np.ndarray, wish: np.ndarray, model, u_prev, n_data: int) -> None:
+        """Put the grid controls nearest ``wish`` (3,) under Gamma into ``U``'s ``forward_slice`` rows."""
+        rows = self.forward_slice(u_prev, n_data)
+        n = rows.stop - rows.start
+        if n > 0:
+            U[rows] = nearest_forward_controls(model, wish, n, self._forward_grid)
 
     def score(self, batch: RolloutBatch, j0: int, u0: np.ndarray, u_prev: np.ndarray | None,
               risk: np.ndarray | None = None, later_switch: np.ndarray | None = None) -> np.ndarray:
@@ -208,7 +224,7 @@ class SamplingPlanner:
                   reachable, footprint) -> tuple[np.ndarray, np.ndarray]:
         """Roll the batch out from its start and score it: first controls ``(Q, 2)`` and costs ``(Q,)``."""
         cfg = self.cfg
-        u0, later_switch = self._roll_out(batch, up, data, track)
+        u0, later_switch = self._roll_out(batch, up, data, track, model)
         cost = self.score(batch, j0, u0, up, self._risk(model, u0), later_switch)
         directions = self.direction_slice(up, self._data_count(data))
         if reachable is not None and (cfg.unreachable_cost_m or directions.stop > directions.start):
@@ -231,7 +247,7 @@ class SamplingPlanner:
         return None if std is None else std(u0.astype(np.float64))
 
     def _roll_out(self, batch: RolloutBatch, u_prev: np.ndarray | None, data: np.ndarray | None = None,
-                  track_switches: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+                  track_switches: bool = False, model=None) -> tuple[np.ndarray, np.ndarray | None]:
         """Advance the batch over the horizon; returns the first controls ``(Q, 2)`` (``data``: see
         ``first_controls``) and, with ``track_switches``, ``(Q,)`` whether a later control of each
         rollout failed the smoothening test against the one before it (else None)."""
@@ -247,6 +263,10 @@ class SamplingPlanner:
             a, b = inverse(k)
             if k == 0:
                 u0 = self.first_controls(a, b, u_prev, data)
+                if self._forward_grid is not None and model is not None:
+                    # rollout 0's desired motion (unperturbed with include_greedy): Gamma^-1's input rows
+                    wish = batch.XI[[0, 1, 5], 0].astype(np.float64)
+                    self.set_forward_candidates(u0, wish, model, u_prev, self._data_count(data))
                 a, b = u0[:, 0], u0[:, 1]
             if later_switch is not None:
                 # the kernel path keeps later alphas only as Gamma's features (cos a, sin a): XF's rows 0, 1
