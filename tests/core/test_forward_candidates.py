@@ -93,3 +93,19 @@ def test_off_the_rollouts_are_unchanged_and_with_u_prev_they_sit_before_the_dire
     assert planner.forward_slice(np.zeros(2)) == slice(17, 20)  # with u_prev there are none
     assert SamplingPlanner(circle(0.15).points, replace(cfg, forward_candidates=50)).forward_slice(None) == \
         slice(2, 20)  # rollouts 0 and 1 stay
+
+
+def test_when_worse_they_join_only_when_no_rollout_beats_standing_still():
+    cfg = replace(MPCConfig(), samples=20, horizon=5, forward_candidates=4, forward_when_worse=True)
+    # a right inverse beats standing still: the plan is the plain one
+    right = PushAlongTheLine(inverse_wrong=False)
+    plain, _, U_plain = _plan(replace(cfg, forward_candidates=0), right)
+    kept, planner, U_kept = _plan(cfg, right)
+    assert plain.cost < planner.still_cost(np.array([0.155, 0.0, 0.0]), 0)
+    assert np.array_equal(kept.costs, plain.costs) and np.array_equal(U_kept, U_plain)
+    # a wrong inverse does not: the plan is made again with the candidates, which win
+    wrong = PushAlongTheLine(inverse_wrong=True)
+    worse, planner, _ = _plan(replace(cfg, forward_candidates=0), wrong)
+    assert worse.cost >= planner.still_cost(np.array([0.155, 0.0, 0.0]), 0)
+    joined, _, _ = _plan(cfg, wrong)
+    assert int(np.argmin(joined.costs)) in range(16, 20) and joined.cost < worse.cost - 0.01

@@ -81,7 +81,8 @@ class MPCConfig:
     stay) start with the controls of a fixed grid (alpha every 5 degrees, beta -0.2, 0, 0.2 rad) whose
     Gamma prediction lies nearest the unperturbed rollout's desired first motion
     (``unopush.core.forward_candidates``): candidates that agree with Gamma where Gamma^-1 does not
-    (few pushes, boxes; ``core.model_check``). 0 disables.
+    (few pushes, boxes; ``core.model_check``). 0 disables. forward_when_worse: they join only when no
+    rollout without them is predicted to beat standing still (the plan is then made again with them).
     direction_error_m: the direction candidates join only while the object is farther than this
     (m) from the reference's nearest waypoint (an offset to correct, not the pushes along the path).
     direction_switch_cost: the direction candidates pay ``switch_cost_m`` (each is a reposition to
@@ -117,6 +118,7 @@ class MPCConfig:
     data_candidates: int = 0
     direction_candidates: int = 0
     forward_candidates: int = 0
+    forward_when_worse: bool = False
     direction_error_m: float = 0.0
     direction_switch_cost: bool = False
     directions_when_worse: bool = False

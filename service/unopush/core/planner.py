@@ -71,6 +71,7 @@ class SamplingPlanner:
         self._offset_m = np.inf  # this plan's distance (m) to the reference (direction_error_m)
         self._directions_allowed = True  # False: this pass leaves the direction candidates out
         self._forward_grid = control_grid() if cfg.forward_candidates else None
+        self._forward_allowed = True  # False: this pass leaves the forward candidates out
 
     # -- phases --------------------------------------------------------------------------------
     def search_start(self, pose: np.ndarray, progress_index: int) -> int:
@@ -197,7 +198,14 @@ class SamplingPlanner:
         track = bool(up is not None and cfg.switch_cost_m and cfg.switch_cost_horizon_m > 0
                      and self._offset_m <= cfg.switch_cost_horizon_m)
         self._directions_allowed = not cfg.directions_when_worse
+        self._forward_allowed = not cfg.forward_when_worse
         u0, cost = self._evaluate(batch, j0, up, data, track, model, reachable, footprint)
+        if cfg.forward_when_worse and cfg.forward_candidates and float(cost.min()) >= self.still_cost(pose, j0):
+            # no rollout beats standing still: Gamma^-1's answers all go the wrong way under Gamma (few
+            # pushes, a box), so try the controls Gamma itself predicts to make the wished motion
+            self._forward_allowed = True
+            batch.start(*start)
+            u0, cost = self._evaluate(batch, j0, up, data, track, model, reachable, footprint)
         if cfg.directions_when_worse and cfg.direction_candidates and up is None and \
                 float(cost.min()) >= self.still_cost(pose, j0):
             # no rollout beats standing still: Gamma^-1's answers all push the wrong way (a box whose
@@ -263,7 +271,7 @@ class SamplingPlanner:
             a, b = inverse(k)
             if k == 0:
                 u0 = self.first_controls(a, b, u_prev, data)
-                if self._forward_grid is not None and model is not None:
+                if self._forward_grid is not None and self._forward_allowed and model is not None:
                     # rollout 0's desired motion (unperturbed with include_greedy): Gamma^-1's input rows
                     wish = batch.XI[[0, 1, 5], 0].astype(np.float64)
                     self.set_forward_candidates(u0, wish, model, u_prev, self._data_count(data))
