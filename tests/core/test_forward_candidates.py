@@ -68,7 +68,7 @@ def _plan(cfg, model, u_prev=None):
 
 def test_with_an_inverse_that_pushes_the_wrong_way_the_planner_takes_a_forward_candidate():
     model = PushAlongTheLine(inverse_wrong=True)
-    cfg = replace(MPCConfig(), samples=20, horizon=5)
+    cfg = replace(MPCConfig(), samples=20, horizon=5, forward_candidates=0)
     plain, _, _ = _plan(cfg, model)
     fixed, planner, U0 = _plan(replace(cfg, forward_candidates=4), model)
     rows = planner.forward_slice(None)
@@ -85,9 +85,10 @@ def test_with_an_inverse_that_pushes_the_wrong_way_the_planner_takes_a_forward_c
 def test_off_the_rollouts_are_unchanged_and_with_u_prev_they_sit_before_the_direction_candidates():
     model = PushAlongTheLine(inverse_wrong=False)
     cfg = replace(MPCConfig(), samples=20, horizon=5)
-    plain, _, U_plain = _plan(cfg, model, np.array([0.1, 0.0]))
-    same, _, U_same = _plan(replace(cfg, forward_candidates=0), model, np.array([0.1, 0.0]))
-    assert np.array_equal(plain.costs, same.costs) and np.array_equal(U_plain, U_same)
+    assert MPCConfig().forward_candidates == 4  # on by default (docs/algorithm.md, "Forward candidates")
+    on, _, U_on = _plan(cfg, model, np.array([0.1, 0.0]))
+    off, _, U_off = _plan(replace(cfg, forward_candidates=0), model, np.array([0.1, 0.0]))
+    assert np.array_equal(U_on[:16], U_off[:16]) and not np.array_equal(U_on[16:], U_off[16:])
     planner = SamplingPlanner(circle(0.15).points, replace(cfg, forward_candidates=3, direction_candidates=4))
     assert planner.forward_slice(None) == slice(13, 16)       # the direction candidates take 16-19
     assert planner.forward_slice(np.zeros(2)) == slice(17, 20)  # with u_prev there are none

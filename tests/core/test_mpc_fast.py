@@ -24,7 +24,7 @@ from tests.support import old_mpc
 
 def oracle_config(**kw) -> MPCConfig:
     """An MPCConfig the old MPC can follow: it predates the horizon switch charge, so that one is off."""
-    return MPCConfig(**{"switch_cost_horizon_m": 0.0, **kw})
+    return MPCConfig(**{"switch_cost_horizon_m": 0.0, "forward_candidates": 0, **kw})
 
 
 def make_dataset(n, seed):

@@ -179,7 +179,7 @@ def test_direction_candidates_can_pay_the_switch(models):
 
 
 def test_direction_candidates_wait_for_an_offset(models):
-    cfg = replace(MPCConfig(), direction_candidates=8, direction_error_m=0.01)
+    cfg = replace(MPCConfig(), direction_candidates=8, direction_error_m=0.01, forward_candidates=0)
     ref = circle(0.15).points
     near = ref[3] + np.array([0.0, 0.004, 0.0])  # 4 mm off
     far = ref[3] + np.array([0.0, 0.02, 0.0])    # 20 mm off

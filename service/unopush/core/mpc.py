@@ -117,7 +117,7 @@ class MPCConfig:
     risk_weight: float = 0.0
     data_candidates: int = 0
     direction_candidates: int = 0
-    forward_candidates: int = 0
+    forward_candidates: int = 4
     forward_when_worse: bool = False
     direction_error_m: float = 0.0
     direction_switch_cost: bool = False
