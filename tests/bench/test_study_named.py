@@ -37,17 +37,8 @@ def test_generalise_without_objects_is_a_usage_error(capsys):
     assert stop.value.code == 2
 
 
-def test_main_runs_the_quick_cells_of_one_seed_and_prints_the_json_last(monkeypatch, tmp_path, capsys):
-    from unopush.bench import study_named
-    from unopush.bench.study_cells import cell_row
-
-    seen = []
-
-    def fake_run(cells, opts, jobs):
-        seen.append((cells, opts, jobs))
-        return [cell_row(c, c.object) | {"status": "succeeded", "mae_mm": 5.0} for c in cells]
-
-    monkeypatch.setattr(study_named, "run_study", fake_run)
+def test_main_runs_the_quick_cells_of_one_seed_and_prints_the_json_last(recorded_study_runs, tmp_path, capsys):
+    seen = recorded_study_runs
     config = tmp_path / "service.json"
     assert study.main(["mpc", "--quick", "--seeds", "3,4", "--objects", "B,C", "--out", str(tmp_path), "--json",
                        "--jobs", "2", "--service-config", str(config)]) == 0
@@ -60,20 +51,10 @@ def test_main_runs_the_quick_cells_of_one_seed_and_prints_the_json_last(monkeypa
     assert (tmp_path / "mpc.md").is_file()
 
 
-def test_only_keeps_the_cells_whose_columns_take_the_given_values(monkeypatch, tmp_path, capsys):
-    from unopush.bench import study_named
-    from unopush.bench.study_cells import cell_row
-
-    seen = []
-
-    def fake_run(cells, opts, jobs):
-        seen.append(cells)
-        return [cell_row(c, c.object) | {"status": "succeeded", "mae_mm": 1.0} for c in cells]
-
-    monkeypatch.setattr(study_named, "run_study", fake_run)
+def test_only_keeps_the_cells_whose_columns_take_the_given_values(recorded_study_runs, tmp_path, capsys):
     assert study.main(["settings", "--seeds", "0,1", "--objects", "A,B", "--only", "setting=1,2", "N=5,50",
                        "--out", str(tmp_path), "--json"]) == 0
-    cells = seen[0]
+    cells = recorded_study_runs[0][0]
     assert len(cells) == 2 * 2 * 2 * 2  # seeds x N x objects x settings
     assert {c.setting for c in cells} == {1, 2} and {c.N for c in cells} == {5, 50}
     result = json.loads(capsys.readouterr().out.splitlines()[-1])

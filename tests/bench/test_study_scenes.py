@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 import pytest
-from unopush.bench import study, study_named, study_report, study_scenes
+from unopush.bench import study, study_report, study_scenes
 from unopush.bench.study_cells import Cell, cell_row
 from unopush.bench.study_defs import CIRCLE, STUDIES, scene_label
 from unopush.bench.study_sim import START_POSE
@@ -96,16 +96,9 @@ def test_the_clutter_table_has_the_contact_columns_and_every_run():
     assert "Not built" not in md
 
 
-def test_main_places_the_seeds_obstacles_on_the_quick_cells(monkeypatch, tmp_path, capsys):
-    seen = []
-
-    def fake_run(cells, opts, jobs):
-        seen.append(cells)
-        return [cell_row(c, c.object) | {"status": "succeeded", "mae_mm": 1.0} for c in cells]
-
-    monkeypatch.setattr(study_named, "run_study", fake_run)
+def test_main_places_the_seeds_obstacles_on_the_quick_cells(recorded_study_runs, tmp_path, capsys):
     assert study.main(["clutter", "--quick", "--seeds", "3", "--out", str(tmp_path), "--json"]) == 0
-    cells = seen[0]
+    cells = recorded_study_runs[0][0]
     assert [c.object for c in cells] == ["A", "B"] and all(c.seed == 3 for c in cells)
     assert cells[0].scene == study_scenes.clutter_scene(3, CIRCLE) == cells[1].scene
     result = json.loads(capsys.readouterr().out.splitlines()[-1])
