@@ -3,7 +3,7 @@
 import math
 
 import numpy as np
-from unopush.core.contact_hull import ContactHull, convex_hull, line_entry, ray_exit
+from unopush.core.contact_hull import ContactHull, convex_hull, line_entry, ray_exit, swept_contact
 from unopush.core.controls import body_to_table_point, table_to_body_point
 from unopush.core.execution import ExecutionConfig, PushExecutor
 
@@ -117,6 +117,29 @@ def test_a_touch_during_the_hop_grows_the_hull():
     moved = pose + np.array([0.002, 0.0, 0.0])
     step = ex.tick(moved, pusher)
     assert len(ex.hull) == n + 1 and ex.hop_touches == 1 and step.phase == "hop"
+
+
+def test_swept_contact_is_the_segment_point_nearest_the_body_origin():
+    a, b = np.array([0.07, -0.06]), np.array([0.07, -0.01])
+    assert np.allclose(swept_contact(a, b), [0.07, -0.01])  # nearest at the end
+    assert np.allclose(swept_contact(np.array([0.08, 0.03]), np.array([0.03, 0.08])), [0.055, 0.055])  # mid-way
+    assert np.allclose(swept_contact(a, a), a)  # no motion: the point itself
+
+
+def test_a_hop_that_clips_a_corner_learns_where_it_swept_past_not_where_the_tick_ended():
+    """At travel speed a tick moves the pusher 5 mm; the tick that clipped the corner ends past it. The
+    hull learns the swept segment's point nearest the object's origin, half-way round the corner."""
+    ex = _executor_with_hull()
+    pose = np.zeros(3)
+    assert ex.start(np.array([math.pi / 2, 0.0]), pose, np.array([0.105, 0.0]), u_prev=np.zeros(2))
+    moved = pose + np.array([0.002, 0.0, 0.0])
+    before, after = np.array([0.1132, 0.0556]), np.array([0.1109, 0.0600])  # 5 mm past the +x,+y corner
+    ex.tick(pose, before)
+    ex.tick(moved, after)  # the corner was touched on the way from before to after
+    learned = ex.hull.points[-1]
+    end = table_to_body_point(moved, after)
+    assert np.allclose(learned, swept_contact(table_to_body_point(moved, before), end))
+    assert np.hypot(*(learned - end)) > 0.002
 
 
 def test_reachable_flags_pushes_from_beyond_the_workspace_edge():

@@ -148,6 +148,7 @@ def test_a_reposition_that_moves_the_object_learns_the_contact_and_goes_round_it
         assert ex.tick(pose, np.array([0.08, 0.0])).phase == "reposition"
         touched = pose + np.array([0.0, -0.002, 0.0])  # an arm beyond that circle: the object moved 2 mm
         pusher = np.array([0.06, 0.06])  # 0.085 m from the object, inside the next arc
+        ex.tick(pose, pusher)  # the tick before, already there: the swept segment is this one point
         step = ex.tick(touched, pusher)
         assert step.phase == "reposition"
         if learn:

@@ -122,6 +122,19 @@ def line_entries(vertices: np.ndarray, starts: np.ndarray, directions: np.ndarra
     return np.where(hit, lo, 0.0), hit
 
 
+def swept_contact(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The point of the segment from ``a`` to ``b`` (body frame) nearest the body origin: where a pusher
+    that swept from a to b in one tick most likely met the object. At travel speed a tick is 5 mm, and
+    the pusher's position at the tick's end lies past the contact: taken as the contact, a hop that
+    clipped a box's corner put a point 6 mm outside it, and the outline built on it covered the whole
+    face beside (every later push on that face then started from the clearance circle)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    g = b - a
+    gg = float(g @ g)
+    t = 0.0 if gg <= 0.0 else min(max(-float(a @ g) / gg, 0.0), 1.0)
+    return a + t * g
+
+
 class ContactHull:
     """Contact points (body frame, m), their convex hull and its outline; see the module docstring.
 

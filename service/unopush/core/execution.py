@@ -34,7 +34,7 @@ from functools import cached_property
 
 import numpy as np
 
-from unopush.core.contact_hull import ContactHull, line_entries, line_entry
+from unopush.core.contact_hull import ContactHull, line_entries, line_entry, swept_contact
 from unopush.core.controls import (
     VIRTUAL_RADIUS_M,
     body_to_table_dir,
@@ -227,6 +227,8 @@ class PushExecutor:
         self._onset_undo = 0.0  # contact_radius_max before the onset
         self.onsets = OnsetPoints()  # body-frame pusher positions at every motion onset that held
         self.onset_flickers = 0  # onsets undone because the pose came back
+        self._last_pusher: np.ndarray | None = None  # the pusher at the latest tick (table frame)
+        self._prev_pusher: np.ndarray | None = None  # ... and at the tick before (a touch's swept segment)
 
     def abandon(self) -> None:
         """Drop the current control without an outcome (the caller moved the pusher elsewhere)."""
@@ -505,7 +507,7 @@ class PushExecutor:
             return self._finish(pose, pusher, touched=False)
         if self._moved_by(pose, c.hull_touch_m, 10 * c.onset_rotation_rad):
             # the route touched a part of the object the hull missed: learn it, re-plan from here
-            self.hull.add(table_to_body_point(pose, pusher))
+            self.hull.add(self._touch_point(pose, pusher))
             self.hop_touches += 1
             self.pose_before = pose.copy()
             self.hop_goal = self._hop_goal()
@@ -562,7 +564,7 @@ class PushExecutor:
         """The reposition touched a part of the object beyond its clearance circle (an L-shape's arm):
         that contact widens the circle and joins the hull, so the route from here goes round it instead
         of dragging the object along (a random L-shape was dragged 0.13 m out of the workspace)."""
-        b = table_to_body_point(pose, pusher)
+        b = self._touch_point(pose, pusher)
         r = float(np.hypot(*b))
         self.contact_radius_max = max(self.contact_radius_max, r)
         if r >= self.clear_radius() - self.cfg.arrive_tol_m:
@@ -570,6 +572,14 @@ class PushExecutor:
             self.touch_radius_max = max(self.touch_radius_max, r)
         self.hull.add(b)
         self.pose_before = pose.copy()
+
+    def _touch_point(self, pose: np.ndarray, pusher: np.ndarray) -> np.ndarray:
+        """Body-frame contact of a touch seen while travelling: on the tick's swept segment, from the
+        previous tick's pusher position to this one (``swept_contact``)."""
+        b = table_to_body_point(pose, pusher)
+        if self._prev_pusher is None:
+            return b
+        return swept_contact(table_to_body_point(pose, self._prev_pusher), b)
 
     def reposition_radius(self) -> float:
         """Radius (m) of a reposition's arc: the clearance circle, or ``clearance_m`` beyond the
@@ -682,6 +692,7 @@ class PushExecutor:
         c = self.cfg
         pose = np.asarray(object_pose_xyt, dtype=float)
         pusher = np.asarray(pusher_xy, dtype=float)
+        self._prev_pusher, self._last_pusher = self._last_pusher, pusher.copy()
         if self.phase == "done":
             return ExecStep(pusher[None].copy(), 0.0, "done", None)
         if self.phase == "hop":
