@@ -575,7 +575,8 @@ class PushExecutor:
 
     def _touch_point(self, pose: np.ndarray, pusher: np.ndarray) -> np.ndarray:
         """Body-frame contact of a touch seen while travelling: on the tick's swept segment, from the
-        previous tick's pusher position to this one (``swept_contact``)."""
+        previous tick's pusher position to this one (``swept_contact``). Both ends are taken in the body
+        frame of this tick's pose: the touch moved the object by about a millimetre, the tick 5 mm."""
         b = table_to_body_point(pose, pusher)
         if self._prev_pusher is None:
             return b
